@@ -1,0 +1,60 @@
+"""`RobotSpec`: everything the env needs to know about one robot, in one frozen dataclass.
+
+Names are resolved to MuJoCo ids once, when the env is built (`swaqjax.env.model`); nothing
+outside `swaqjax/robots/` names a particular robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+ASSETS_DIR = Path(__file__).resolve().parents[2] / "assets"
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotSpec:
+    """A legged robot as the locomotion env sees it.
+
+    All per-joint tuples follow `joint_names` (the action order). Units: rad, m, N m, s.
+    """
+
+    name: str
+    mjcf: str  # path of the generated MJCF relative to `assets/`, e.g. "go1/go1.xml"
+    joint_names: tuple[str, ...]  # actuated hinge joints, action order
+    default_pose: tuple[float, ...]  # q0 [rad]: joint targets of the standing pose
+    kp: tuple[float, ...]  # PD stiffness [N m / rad]
+    kd: tuple[float, ...]  # PD damping [N m s / rad]
+    effort_limit: tuple[float, ...]  # torque clip [N m], from the URDF
+    action_scale: float  # joint target = q0 + action_scale * action
+    base_body: str  # floating-base body
+    imu_site: str  # site on the base for angular velocity / gravity
+    feet_sites: tuple[str, ...]  # one site per foot at the sole (height, velocity, orientation)
+    feet_geoms: tuple[tuple[str, ...], ...]  # per foot: the collision geoms that touch the terrain
+    feet_left_right: tuple[tuple[int, int], ...]  # (left, right) foot-index pairs for the feet-distance term
+    init_base_height: float  # base height [m] above flat ground in the default pose, feet touching
+    termination_height: float  # base height [m] above the terrain under it below which the robot has fallen
+    gait_period: float  # [s]
+    gait_offsets: tuple[float, ...]  # phase offset per foot in [0, 1)
+    stance_fraction: float  # fraction of the gait cycle a foot is in stance
+    feet_min_distance: float  # [m] lateral (y, yaw frame) distance under which the feet-distance term penalises
+    max_foot_force: float  # [N] vertical foot force above which the force-too-large term penalises
+    scan_x: tuple[float, ...]  # height-scan grid, x coordinates [m] in the yaw frame (forward)
+    scan_y: tuple[float, ...]  # height-scan grid, y coordinates [m] in the yaw frame (left)
+    reward_weights: tuple[tuple[str, float], ...] = ()  # overrides of RewardConfig weights for this robot
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def num_feet(self) -> int:
+        return len(self.feet_sites)
+
+    @property
+    def num_scan(self) -> int:
+        return len(self.scan_x) * len(self.scan_y)
+
+    @property
+    def mjcf_path(self) -> Path:
+        return ASSETS_DIR / self.mjcf
