@@ -91,7 +91,7 @@ class RewardConfig:
     feet_height_target: float = 0.1  # [m] swing-foot clearance over the terrain
     soft_joint_limit: float = 0.9  # fraction of the joint range that is free
     stumble_ratio: float = 5.0  # |F_xy| > ratio * |F_z| is a stumble
-    only_positive_total: bool = False  # legged_gym's clip of the total at 0 (off: the paper does not say)
+    only_positive_total: bool = True  # legged_gym's only_positive_rewards: clip the sum (bar termination) at 0
 
     def weights(self) -> dict[str, float]:
         """Term name -> weight, in table order."""
@@ -246,7 +246,7 @@ class PPOConfig:
     lr_max: float = 1e-2
     max_grad_norm: float = 1.0
     lambda_rec: float = 1.0  # weight of the reconstruction loss
-    target_norm_eps: float = 1e-2  # W = 1 / max(std, eps) from running target statistics
+    target_norm_eps: float = 0.1  # W = 1 / max(std, eps) from running target statistics (bounds W at 10)
     matmul_precision: str = "default"  # jax.default_matmul_precision in the update
 
 

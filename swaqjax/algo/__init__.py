@@ -1,0 +1,1 @@
+"""Recurrent PPO with reconstruction: rollout, GAE, losses, update."""

@@ -1,0 +1,355 @@
+"""`LocomotionEnv`: blind legged locomotion on a curriculum heightfield, brax `Env` interface.
+
+`reset(rng) -> EnvState` and `step(state, action) -> EnvState` act on ONE env; batch them with
+`jax.vmap` (the trainer does). Both are pure and jittable; `step` auto-resets finished envs
+with fresh randomness after the curriculum update, so a robot really moves to its new tile.
+
+One control step (20 ms):
+  1. pushes: on the push timer, kick the base velocity and start a force/torque;
+  2. action -> joint targets q0 + scale * a; 4 substeps of 5 ms, each recomputing the PD torque
+     kp (q* - q) - kd qdot - mu tanh(qdot / 0.05), clipped to the URDF effort limits;
+  3. contacts, feet, rewards (every term), termination (tilt, base too low, NaN) and truncation
+     (20 s time limit, edge of the terrain), kept apart;
+  4. command resample, gait clock; the reconstruction target y_{t+1} of this transition
+     (before any reset);
+  5. auto-reset of done envs (curriculum level update, new spawn, new domain parameters).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from brax.envs.base import Env
+from mujoco import mjx
+
+from swaqjax.config import REWARD_TERMS, EnvConfig
+from swaqjax.env import commands as cmd
+from swaqjax.env import observations as ob
+from swaqjax.env import randomize as dr
+from swaqjax.env.model import EnvModel, build_env_model
+from swaqjax.env.rewards import RewardContext, compute_terms, total_reward
+from swaqjax.robots.spec import RobotSpec
+from swaqjax.terrain import TerrainGrid, generate, scan_points, terrain_height, to_device, update_levels
+from swaqjax.types import EnvState, LocoInfo
+
+ACTION_CLIP = 10.0  # actions are clipped to +-10 before scaling (rsl_rl clip_actions)
+JOINT_FRICTION_VEL = 0.05  # [rad/s] smoothing of the Coulomb joint-friction torque
+SPAWN_JOINT_NOISE = 0.1  # [rad] uniform noise on the initial joint angles
+SPAWN_VEL_NOISE = 0.5  # [m/s], [rad/s] uniform noise on the initial base velocity
+
+METRIC_KEYS = tuple(f"reward/{k}" for k in REWARD_TERMS) + (
+    "episode/return",
+    "episode/length",
+    "episode/done",
+    "episode/terminated",
+    "episode/truncated",
+    "tracking/vx_error",
+)
+
+
+def _yaw_quat(yaw: jax.Array) -> jax.Array:
+    return jnp.array([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)])
+
+
+class LocomotionEnv(Env):
+    """Blind locomotion of `robot` on the terrain grid of `cfg.terrain` (or a given grid)."""
+
+    def __init__(self, robot: RobotSpec, cfg: EnvConfig, grid: TerrainGrid | None = None):
+        if cfg.physics.impl != "jax":
+            raise ValueError(
+                f"env.physics.impl = {cfg.physics.impl!r}: the env reads contact forces from MJX's "
+                "JAX implementation; use impl=jax (bench ceiling measures warp where installed)"
+            )
+        self.robot = robot
+        self.cfg = cfg
+        self.grid = grid if grid is not None else generate(cfg.terrain)
+        self.terrain = to_device(self.grid)
+        self.em: EnvModel = build_env_model(robot, self.grid, cfg.physics)
+        m = self.em.mj_model
+        self._points = jnp.asarray(scan_points(robot.scan_x, robot.scan_y), jnp.float32)
+        self._noise = ob.noise_scale(robot.num_joints, cfg.noise)
+        self._offsets = jnp.asarray(robot.gait_offsets, jnp.float32)
+        lo, hi = self.em.joint_range[:, 0], self.em.joint_range[:, 1]
+        mid, half = (lo + hi) / 2, (hi - lo) / 2 * cfg.rewards.soft_joint_limit
+        self._soft_limits = jnp.asarray(np.stack([mid - half, mid + half], -1))
+        self._feet_bodies = np.asarray(m.site_bodyid[self.em.feet_sites])
+        self._root_body = int(m.body_rootid[self.em.base_body])
+        d0 = mjx.make_data(self.em.mjx_model)
+        self._efc_address = np.asarray(d0._impl.contact.efc_address)
+        self._qpos0 = jnp.asarray(m.qpos0, jnp.float32)
+        nrow, ncol = self.grid.heights.shape
+        x0, y0 = self.grid.origin_xy
+        margin = cfg.edge_margin
+        self._bounds = (x0 + margin, x0 + (ncol - 1) * self.grid.resolution - margin,
+                        y0 + margin, y0 + (nrow - 1) * self.grid.resolution - margin)
+        self._episode_steps = cfg.physics.episode_steps
+        self._resample_steps = cmd.resample_steps(cfg.commands, cfg.physics.ctrl_dt)
+        self._force_steps = max(int(round(cfg.randomization.push_force_duration_s / cfg.physics.ctrl_dt)), 1)
+
+    # ------------------------------------------------------------------ brax Env interface
+    @property
+    def observation_size(self) -> dict[str, int]:
+        o = 9 + 3 * self.robot.num_joints + 2
+        p = self.robot.num_scan
+        return {"policy": o, "critic": o + 3 + p, "height_scan": p}
+
+    @property
+    def action_size(self) -> int:
+        return self.robot.num_joints
+
+    @property
+    def backend(self) -> str:
+        return "mjx"
+
+    @property
+    def target_dims(self) -> dict[str, int]:
+        return ob.target_dims(self.observation_size["policy"], self.robot.num_scan)
+
+    @property
+    def dt(self) -> float:
+        return self.cfg.physics.ctrl_dt
+
+    # ------------------------------------------------------------------ reset
+    def _spawn(self, key: jax.Array, level: jax.Array, col: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+        """(qpos, qvel, origin) of a robot standing at the centre of tile (level, col)."""
+        k1, k2, k3, k4 = jax.random.split(key, 4)
+        jitter = self.cfg.terrain.spawn_jitter
+        xy = self.terrain.tile_centers[level, col, :2] + jax.random.uniform(k1, (2,), minval=-jitter, maxval=jitter)
+        ground = terrain_height(self.terrain, xy)
+        origin = jnp.concatenate([xy, ground[None]])
+        yaw = jax.random.uniform(k2, (), minval=-jnp.pi, maxval=jnp.pi)
+        qpos = self._qpos0.at[:3].set(origin + jnp.array([0.0, 0.0, self.robot.init_base_height]))
+        qpos = qpos.at[3:7].set(_yaw_quat(yaw))
+        nj = self.robot.num_joints
+        joints = jnp.asarray(self.em.default_pose) + jax.random.uniform(
+            k3, (nj,), minval=-SPAWN_JOINT_NOISE, maxval=SPAWN_JOINT_NOISE)
+        qpos = qpos.at[self.em.qpos_adr].set(joints)
+        qvel = jnp.zeros(self.em.mj_model.nv).at[:6].set(
+            jax.random.uniform(k4, (6,), minval=-SPAWN_VEL_NOISE, maxval=SPAWN_VEL_NOISE))
+        return qpos, qvel, origin
+
+    def _new_info(self, key: jax.Array, level: jax.Array, col: jax.Array, origin: jax.Array) -> LocoInfo:
+        k_cmd, k_phase, k_push, k_dom, k_next = jax.random.split(key, 5)
+        r = self.cfg.randomization
+        return LocoInfo(
+            rng=k_next,
+            step=jnp.zeros((), jnp.int32),
+            command=cmd.sample_command(k_cmd, self.cfg.commands),
+            command_steps_left=jnp.asarray(self._resample_steps, jnp.int32),
+            gait_phase=jax.random.uniform(k_phase, ()),
+            level=level.astype(jnp.int32),
+            col=col.astype(jnp.int32),
+            origin=origin,
+            push_steps_left=dr.push_interval_steps(k_push, r, self.dt),
+            force_steps_left=jnp.zeros((), jnp.int32),
+            push_wrench=jnp.zeros(6),
+            last_action=jnp.zeros(self.robot.num_joints),
+            last_joint_vel=jnp.zeros(self.robot.num_joints),
+            feet_air_time=jnp.zeros(self.robot.num_feet),
+            episode_return=jnp.zeros(()),
+            domain=dr.sample_domain(k_dom, self.em, r),
+        )
+
+    def reset(self, rng: jax.Array) -> EnvState:
+        """A new episode on a random column at a level in [0, max_init_level]."""
+        k_level, k_col, k_spawn, k_info = jax.random.split(rng, 4)
+        t = self.cfg.terrain
+        level = jax.random.randint(k_level, (), 0, t.max_init_level + 1)
+        col = jax.random.randint(k_col, (), 0, self.grid.num_cols)
+        qpos, qvel, origin = self._spawn(k_spawn, level, col)
+        info = self._new_info(k_info, level, col, origin)
+        data = mjx.make_data(self.em.mjx_model).replace(qpos=qpos, qvel=qvel)
+        obs, clean, base, scan_rel = self._observe(qpos, qvel, info)
+        zero = jnp.zeros(())
+        return EnvState(
+            data=data,
+            obs=obs,
+            reward=zero,
+            terminated=jnp.zeros((), bool),
+            truncated=jnp.zeros((), bool),
+            target=ob.reconstruction_target(base, clean, scan_rel),
+            metrics={k: zero for k in METRIC_KEYS},
+            info=info,
+        )
+
+    # ------------------------------------------------------------------ observation
+    def _observe(self, qpos: jax.Array, qvel: jax.Array, info: LocoInfo):
+        """(obs dict, clean policy obs, base state, relative scan) of a state."""
+        base = ob.base_state(qpos, qvel)
+        clean = ob.clean_policy_obs(
+            base, qpos[self.em.qpos_adr], qvel[self.em.dof_adr], jnp.asarray(self.em.default_pose),
+            info.command, info.last_action, info.gait_phase, self.cfg.noise)
+        scan_rel = ob.scan(self.terrain, base, self._points, self.cfg.noise.height_scan_clip)
+        key = jax.random.fold_in(info.rng, 1)
+        obs = {
+            "policy": ob.add_noise(key, clean, self._noise),
+            "critic": ob.critic_obs(clean, base, scan_rel, self.robot.init_base_height, self.cfg.noise),
+            "height_scan": (scan_rel + self.robot.init_base_height) * self.cfg.noise.scale_height,
+        }
+        return obs, clean, base, scan_rel
+
+    # ------------------------------------------------------------------ physics
+    def _physics(self, data: mjx.Data, action: jax.Array, info: LocoInfo) -> tuple[mjx.Data, jax.Array]:
+        """Four PD substeps; returns the new data and the last substep's torques [nj]."""
+        em, dom = self.em, info.domain
+        model = dr.apply_domain(em.mjx_model, dom)
+        targets = jnp.asarray(em.default_pose) + self.robot.action_scale * action
+        effort = jnp.asarray(em.effort_limit)
+
+        def substep(d: mjx.Data, _):
+            q, qd = d.qpos[em.qpos_adr], d.qvel[em.dof_adr]
+            tau = dom.kp * (targets - q) - dom.kd * qd - dom.joint_friction * jnp.tanh(qd / JOINT_FRICTION_VEL)
+            tau = jnp.clip(tau, -effort, effort)
+            return mjx.step(model, d.replace(ctrl=tau)), tau
+
+        data, taus = jax.lax.scan(substep, data, None, length=self.cfg.physics.substeps)
+        return data, taus[-1]
+
+    def _foot_forces(self, data: mjx.Data) -> jax.Array:
+        """[nf, 3] world-frame contact force on each foot [N], from the pyramidal/elliptic efc forces."""
+        c = data._impl.contact
+        efc = data._impl.efc_force
+        addr = jnp.asarray(self._efc_address)
+        if self.cfg.physics.cone == "pyramidal":
+            pyr = efc[addr[:, None] + jnp.arange(4)[None]]  # [ncon, 4]
+            normal = pyr.sum(-1)
+            t1 = (pyr[:, 0] - pyr[:, 1]) * c.friction[:, 0]
+            t2 = (pyr[:, 2] - pyr[:, 3]) * c.friction[:, 1]
+            local = jnp.stack([normal, t1, t2], -1)
+        else:
+            local = efc[addr[:, None] + jnp.arange(3)[None]]
+        world = jnp.einsum("ki,kij->kj", local, c.frame)  # force geom1 exerts on geom2
+        g2f = jnp.asarray(self.em.geom_to_foot)
+        foot2, foot1 = g2f[c.geom[:, 1]], g2f[c.geom[:, 0]]
+        foot = jnp.where(foot2 >= 0, foot2, foot1)
+        sign = jnp.where(foot2 >= 0, 1.0, -1.0)
+        active = (c.dist < 0) & (addr >= 0)
+        onehot = jax.nn.one_hot(foot, self.robot.num_feet) * (sign * active)[:, None]  # [ncon, nf]
+        return onehot.T @ world
+
+    def _feet(self, data: mjx.Data):
+        """(positions [nf, 3], velocities [nf, 3], rotations [nf, 3, 3]) of the sole sites."""
+        sites = self.em.feet_sites
+        pos = data.site_xpos[sites]
+        cvel = data.cvel[self._feet_bodies]
+        vel = cvel[:, 3:] + jnp.cross(cvel[:, :3], pos - data.subtree_com[self._root_body])
+        return pos, vel, data.site_xmat[sites].reshape(-1, 3, 3)
+
+    # ------------------------------------------------------------------ step
+    def step(self, state: EnvState, action: jax.Array) -> EnvState:
+        info, cfg, em = state.info, self.cfg, self.em
+        action = jnp.clip(action, -ACTION_CLIP, ACTION_CLIP)
+        data, info = self._push(state.data, info)
+        data, tau = self._physics(data, action, info)
+
+        qpos, qvel = data.qpos, data.qvel
+        base = ob.base_state(qpos, qvel)
+        joint_pos, joint_vel = qpos[em.qpos_adr], qvel[em.dof_adr]
+        foot_pos, foot_vel, foot_rot = self._feet(data)
+        foot_force = self._foot_forces(data)
+        foot_height = foot_pos[:, 2] - terrain_height(self.terrain, foot_pos[:, :2])
+        desired = cmd.desired_contact(info.gait_phase, self._offsets, self.robot.stance_fraction, cfg.rewards.gait_kappa)
+
+        finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
+        base_height = base.pos[2] - terrain_height(self.terrain, base.pos[:2])
+        fell = (base.gravity[2] > -cfg.tilt_termination) | (base_height < self.robot.termination_height)
+        terminated = fell | ~finite
+        steps = info.step + 1
+        x0, x1, y0, y1 = self._bounds
+        off_field = (base.pos[0] < x0) | (base.pos[0] > x1) | (base.pos[1] < y0) | (base.pos[1] > y1)
+        truncated = ((steps >= self._episode_steps) | off_field) & ~terminated
+
+        ctx = RewardContext(
+            command=info.command, lin_vel=base.lin_vel, ang_vel=base.ang_vel, gravity=base.gravity,
+            joint_pos=joint_pos, joint_vel=joint_vel, last_joint_vel=info.last_joint_vel,
+            joint_limits=self._soft_limits, torques=tau, action=action, last_action=info.last_action,
+            foot_force=foot_force, foot_vel=foot_vel, foot_height=foot_height,
+            foot_gravity=jnp.einsum("fji,j->fi", foot_rot, jnp.array([0.0, 0.0, -1.0])),
+            feet_lateral=self._feet_lateral(foot_pos, base.yaw), desired_contact=desired,
+            terminated=terminated, dt=self.dt, feet_min_distance=self.robot.feet_min_distance,
+            max_foot_force=self.robot.max_foot_force,
+        )
+        terms = compute_terms(ctx, cfg.rewards)
+        reward, weighted = total_reward(terms, cfg.rewards, self.dt)
+        reward = jnp.where(finite, reward, cfg.rewards.terminated * self.dt)
+        weighted = {k: jnp.where(finite, v, 0.0) for k, v in weighted.items()}
+
+        # task state of the continuing episode
+        k_cmd, k_reset, k_curr, k_next = jax.random.split(info.rng, 4)
+        resample = info.command_steps_left <= 1
+        command = jnp.where(resample, cmd.sample_command(k_cmd, cfg.commands), info.command)
+        contact = foot_force[:, 2] > 1.0
+        stepped = info.replace(
+            rng=k_next,
+            step=steps,
+            command=command,
+            command_steps_left=jnp.where(resample, self._resample_steps, info.command_steps_left - 1),
+            gait_phase=cmd.advance_phase(info.gait_phase, self.dt, self.robot.gait_period),
+            last_action=action,
+            last_joint_vel=joint_vel,
+            feet_air_time=jnp.where(contact, 0.0, info.feet_air_time + self.dt),
+            episode_return=info.episode_return + reward,
+        )
+        safe_qpos = jnp.where(finite, qpos, self._qpos0)
+        safe_qvel = jnp.where(finite, qvel, 0.0)
+        _, clean_next, base_next, scan_next = self._observe(safe_qpos, safe_qvel, stepped)
+        target = ob.reconstruction_target(base_next, clean_next, scan_next)
+
+        # auto-reset: curriculum update, then a fresh episode on the (new) tile
+        done = terminated | truncated
+        distance = jnp.linalg.norm(base.pos[:2] - info.origin[:2])
+        command_distance = jnp.linalg.norm(info.command[:2]) * cfg.physics.episode_length_s
+        level = update_levels(
+            k_curr, info.level[None], distance[None], command_distance[None], done[None],
+            tile_size=cfg.terrain.tile_size, num_levels=self.grid.num_levels)[0]
+        k_spawn, k_info = jax.random.split(k_reset)
+        r_qpos, r_qvel, r_origin = self._spawn(k_spawn, level, info.col)
+        fresh = self._new_info(k_info, level, info.col, r_origin)
+        new_info = jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, stepped)
+        new_qpos = jnp.where(done, r_qpos, safe_qpos)
+        new_qvel = jnp.where(done, r_qvel, safe_qvel)
+        data = data.replace(
+            qpos=new_qpos,
+            qvel=new_qvel,
+            qacc_warmstart=jnp.where(done, 0.0, data.qacc_warmstart),
+            xfrc_applied=jnp.zeros_like(data.xfrc_applied),
+        )
+        obs, _, _, _ = self._observe(new_qpos, new_qvel, new_info)
+
+        metrics = {f"reward/{k}": v for k, v in weighted.items()}
+        metrics.update({
+            "episode/return": jnp.where(done, info.episode_return + reward, 0.0),
+            "episode/length": jnp.where(done, steps, 0).astype(jnp.float32),
+            "episode/done": done.astype(jnp.float32),
+            "episode/terminated": terminated.astype(jnp.float32),
+            "episode/truncated": truncated.astype(jnp.float32),
+            "tracking/vx_error": jnp.abs(info.command[0] - base.lin_vel[0]),
+        })
+        return EnvState(data=data, obs=obs, reward=reward, terminated=terminated, truncated=truncated,
+                        target=jnp.where(finite, target, 0.0), metrics=metrics, info=new_info)
+
+    def _feet_lateral(self, foot_pos: jax.Array, yaw: jax.Array) -> jax.Array:
+        """[npairs] yaw-frame lateral distance (left minus right) of each (left, right) foot pair."""
+        pairs = np.asarray(self.robot.feet_left_right, np.int32).reshape(-1, 2)
+        d = foot_pos[pairs[:, 0], :2] - foot_pos[pairs[:, 1], :2]
+        return -jnp.sin(yaw) * d[:, 0] + jnp.cos(yaw) * d[:, 1]
+
+    def _push(self, data: mjx.Data, info: LocoInfo) -> tuple[mjx.Data, LocoInfo]:
+        """On the push timer: a base velocity kick and a new force/torque held for a while."""
+        r = self.cfg.randomization
+        k_push, k_interval, k_next = jax.random.split(jax.random.fold_in(info.rng, 2), 3)
+        push_now = info.push_steps_left <= 0
+        kick, wrench = dr.sample_push(k_push, r)
+        qvel = data.qvel.at[:6].add(jnp.where(push_now, kick, 0.0))
+        wrench = jnp.where(push_now, wrench, info.push_wrench)
+        force_left = jnp.where(push_now, self._force_steps, info.force_steps_left)
+        applied = jnp.where(force_left > 0, wrench, 0.0)
+        xfrc = data.xfrc_applied.at[self.em.base_body].set(applied)
+        info = info.replace(
+            push_steps_left=jnp.where(push_now, dr.push_interval_steps(k_interval, r, self.dt),
+                                      info.push_steps_left - 1),
+            force_steps_left=jnp.maximum(force_left - 1, 0),
+            push_wrench=wrench,
+        )
+        return data.replace(qvel=qvel, xfrc_applied=xfrc), info

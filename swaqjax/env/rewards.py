@@ -1,0 +1,164 @@
+"""The paper's 19 reward terms, one pure function each.
+
+Each term reads a `RewardContext` and returns a non-negative scalar (or a bounded kernel for
+the tracking terms); the sign lives in the weight, as in the paper's table. The step reward is
+
+    r = clip(sum_k w_k * term_k * dt, min=0 if only_positive_total)  +  w_terminated * terminated * dt
+
+i.e. every weight is multiplied by the control dt (legged_gym's convention), so the relative
+sizes of the table hold and the return is independent of the control rate. With
+`only_positive_total` (legged_gym's `only_positive_rewards`) the sum of all other terms is
+clipped at 0 before the termination penalty is added.
+
+Gait terms follow Margolis & Agrawal 2023: a foot should carry no vertical force in swing and
+have no planar velocity in stance, weighted by the smoothed desired-contact schedule.
+Biped terms on a quadruped: `feet_distance` uses the (left, right) foot pairs of the
+`RobotSpec` (front pair, hind pair on the Go1); `feet_flat_orientation` is zero-weighted for
+point feet in the robot's preset.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from swaqjax.config import REWARD_TERMS, RewardConfig
+
+
+@struct.dataclass
+class RewardContext:
+    """What the reward terms read, measured after the physics step (base frame unless noted)."""
+
+    command: jax.Array  # [3] v_x, v_y (m/s), yaw rate (rad/s)
+    lin_vel: jax.Array  # [3] m/s
+    ang_vel: jax.Array  # [3] rad/s
+    gravity: jax.Array  # [3] projected gravity
+    joint_pos: jax.Array  # [nj] rad
+    joint_vel: jax.Array  # [nj] rad/s
+    last_joint_vel: jax.Array  # [nj] rad/s (previous control step)
+    joint_limits: jax.Array  # [nj, 2] soft limits, rad
+    torques: jax.Array  # [nj] N m (last substep)
+    action: jax.Array  # [nj]
+    last_action: jax.Array  # [nj]
+    foot_force: jax.Array  # [nf, 3] world-frame contact force on each foot, N
+    foot_vel: jax.Array  # [nf, 3] world-frame foot velocity, m/s
+    foot_height: jax.Array  # [nf] sole height over the terrain under it, m
+    foot_gravity: jax.Array  # [nf, 3] gravity in each foot's frame
+    feet_lateral: jax.Array  # [npairs] lateral (yaw-frame y) distance left minus right, m
+    desired_contact: jax.Array  # [nf] in [0, 1]
+    terminated: jax.Array  # [] bool
+    dt: float = struct.field(pytree_node=False, default=0.02)
+    feet_min_distance: float = struct.field(pytree_node=False, default=0.15)
+    max_foot_force: float = struct.field(pytree_node=False, default=100.0)
+
+    @property
+    def contact(self) -> jax.Array:
+        """[nf] bool: the foot carries more than 1 N vertically."""
+        return self.foot_force[:, 2] > 1.0
+
+
+def tracking_lin_vel(c: RewardContext, p: RewardConfig) -> jax.Array:
+    err = jnp.sum(jnp.square(c.command[:2] - c.lin_vel[:2]))
+    return jnp.exp(-err / p.tracking_sigma)
+
+
+def tracking_ang_vel(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.exp(-jnp.square(c.command[2] - c.ang_vel[2]) / p.tracking_sigma)
+
+
+def feet_swing_force(c: RewardContext, p: RewardConfig) -> jax.Array:
+    kernel = 1 - jnp.exp(-jnp.square(c.foot_force[:, 2]) / p.gait_force_sigma)
+    return jnp.sum((1 - c.desired_contact) * kernel)
+
+
+def feet_stance_velocity(c: RewardContext, p: RewardConfig) -> jax.Array:
+    kernel = 1 - jnp.exp(-jnp.sum(jnp.square(c.foot_vel[:, :2]), -1) / p.gait_velocity_sigma)
+    return jnp.sum(c.desired_contact * kernel)
+
+
+def terminated(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return c.terminated.astype(jnp.float32)
+
+
+def ang_vel_xy(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.ang_vel[:2]))
+
+
+def lin_vel_z(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.square(c.lin_vel[2])
+
+
+def flat_orientation(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.gravity[:2]))
+
+
+def torques(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.torques))
+
+
+def joint_acc(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square((c.joint_vel - c.last_joint_vel) / c.dt))
+
+
+def joint_power(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.abs(c.torques * c.joint_vel))
+
+
+def joint_pos_limits(c: RewardContext, p: RewardConfig) -> jax.Array:
+    below = jnp.maximum(c.joint_limits[:, 0] - c.joint_pos, 0.0)
+    above = jnp.maximum(c.joint_pos - c.joint_limits[:, 1], 0.0)
+    return jnp.sum(below + above)
+
+
+def action_rate(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.action - c.last_action))
+
+
+def feet_stumble(c: RewardContext, p: RewardConfig) -> jax.Array:
+    horizontal = jnp.linalg.norm(c.foot_force[:, :2], axis=-1)
+    return jnp.any(horizontal > p.stumble_ratio * jnp.abs(c.foot_force[:, 2])).astype(jnp.float32)
+
+
+def feet_slide(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(c.contact * jnp.sum(jnp.square(c.foot_vel[:, :2]), -1))
+
+
+def feet_distance(c: RewardContext, p: RewardConfig) -> jax.Array:
+    too_close = jnp.maximum(c.feet_min_distance - c.feet_lateral, 0.0)
+    return jnp.sum(1 - jnp.exp(-too_close / p.feet_distance_sigma))
+
+
+def feet_force(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.maximum(c.foot_force[:, 2] - c.max_foot_force, 0.0))
+
+
+def feet_flat_orientation(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.foot_gravity[:, :2]))
+
+
+def feet_height(c: RewardContext, p: RewardConfig) -> jax.Array:
+    short = jnp.minimum(c.foot_height - p.feet_height_target, 0.0)
+    return jnp.sum((1 - c.desired_contact) * jnp.square(short))
+
+
+TERMS: dict[str, Callable[[RewardContext, RewardConfig], jax.Array]] = {
+    name: globals()[name] for name in REWARD_TERMS
+}
+
+
+def compute_terms(c: RewardContext, p: RewardConfig) -> dict[str, jax.Array]:
+    """Unweighted value of every term (the table's order)."""
+    return {name: fn(c, p) for name, fn in TERMS.items()}
+
+
+def total_reward(terms: dict[str, jax.Array], p: RewardConfig, dt: float) -> tuple[jax.Array, dict[str, jax.Array]]:
+    """(step reward, weighted per-term contributions) from the unweighted terms."""
+    weights = p.weights()
+    weighted = {k: weights[k] * v * dt for k, v in terms.items()}
+    rest = sum(v for k, v in weighted.items() if k != "terminated")
+    if p.only_positive_total:
+        rest = jnp.maximum(rest, 0.0)
+    return rest + weighted["terminated"], weighted

@@ -1,0 +1,285 @@
+"""Per-iteration training metrics: device chunks -> JSON lines on disk, and a terminal progress line.
+
+The trainer runs `chunk` iterations per jitted `lax.scan`; the scan's per-iteration scalar
+metrics come back as arrays with a leading dimension K. `chunk_to_rows` turns them into K
+JSON-ready dicts and `MetricsWriter` appends them, one JSON object per line, to
+`runs/<name>/metrics.jsonl`:
+
+    {"iteration": 120, "episode/return": 12.5, "terrain/mean_level": 3.2, ...}
+
+Iterations are numbered from 0 and a row is written after its iteration completes. Non-finite
+values (NaN, +-inf) are written as JSON `null` (strict JSON has no NaN) and read back as `None`.
+
+Metric keys (what the trainer emits; plots use them):
+
+    iteration, episode/return, episode/length, terrain/mean_level, terrain/max_level,
+    tracking/vx_error, reward/<term> (e.g. reward/tracking_lin_vel), loss/total, loss/policy,
+    loss/value, loss/entropy, loss/recon, recon/velocity, recon/observation, recon/height_scan,
+    ppo/kl, ppo/learning_rate, time/transitions_per_s, time/iteration_s
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence, TextIO
+
+import numpy as np
+
+ITERATION = "iteration"
+EPISODE_RETURN = "episode/return"
+EPISODE_LENGTH = "episode/length"
+TERRAIN_MEAN_LEVEL = "terrain/mean_level"
+TERRAIN_MAX_LEVEL = "terrain/max_level"
+TRACKING_VX_ERROR = "tracking/vx_error"
+REWARD_PREFIX = "reward/"
+TRACKING_LIN_VEL_REWARD = "reward/tracking_lin_vel"
+LOSS_TOTAL = "loss/total"
+LOSS_POLICY = "loss/policy"
+LOSS_VALUE = "loss/value"
+LOSS_ENTROPY = "loss/entropy"
+LOSS_RECON = "loss/recon"
+RECON_VELOCITY = "recon/velocity"
+RECON_OBSERVATION = "recon/observation"
+RECON_HEIGHT_SCAN = "recon/height_scan"
+PPO_KL = "ppo/kl"
+PPO_LEARNING_RATE = "ppo/learning_rate"
+TRANSITIONS_PER_S = "time/transitions_per_s"
+ITERATION_S = "time/iteration_s"
+
+
+def _flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in metrics.items():
+        key = f"{prefix}/{k}" if prefix else str(k)
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, key))
+        else:
+            out[key] = v
+    return out
+
+
+def _json_scalar(x: Any) -> float | int | bool | None:
+    """A Python scalar for JSON: ints/bools kept, floats as float, non-finite -> None."""
+    if x is None:
+        return None
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def chunk_to_rows(metrics: Mapping[str, Any], first_iteration: int) -> list[dict]:
+    """K rows `{"iteration": first_iteration + i, key: value, ...}` from arrays of leading dim K.
+
+    `metrics` maps key -> array of shape (K,) (device arrays as `lax.scan` stacks them; one
+    `jax.device_get` for all). Nested dicts are flattened with "/" ("reward": {"x": ..} ->
+    "reward/x"). Float values become Python floats, integer/bool ones int/bool; NaN and +-inf
+    become None (JSON null). A key named "iteration" in `metrics` is ignored.
+    ValueError if a value is not 1-D or the leading dims differ.
+    """
+    import jax
+
+    flat = {k: v for k, v in _flatten(metrics).items() if k != ITERATION}
+    host = jax.device_get(flat)
+    arrays = {k: np.asarray(v) for k, v in host.items()}
+    k_len = None
+    for key, a in arrays.items():
+        if a.ndim != 1:
+            raise ValueError(f"metric {key!r} has shape {a.shape}: expected (K,), one scalar per iteration")
+        if k_len is None:
+            k_len = a.shape[0]
+        elif a.shape[0] != k_len:
+            raise ValueError(f"metric {key!r} has {a.shape[0]} iterations, others have {k_len}")
+    if k_len is None:
+        return []
+    lists = {key: a.tolist() for key, a in arrays.items()}
+    first = int(first_iteration)
+    return [
+        {ITERATION: first + i, **{key: _json_scalar(vals[i]) for key, vals in lists.items()}}
+        for i in range(k_len)
+    ]
+
+
+def _clean_row(row: Mapping[str, Any]) -> dict:
+    if ITERATION not in row:
+        raise ValueError(f"metrics row without an {ITERATION!r} key: {dict(row)!r}")
+    out = {}
+    for k, v in row.items():
+        if isinstance(v, str) or v is None:
+            out[k] = v
+        else:
+            out[k] = _json_scalar(np.asarray(v).item())
+    return out
+
+
+def _read_lines(path: Path) -> list[dict]:
+    text = path.read_text()
+    lines = text.split("\n")
+    rows = []
+    for n, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            if n == len(lines) or (n == len(lines) - 1 and not lines[-1]):
+                break  # a torn last line from a crash mid-write: dropped
+            raise ValueError(f"{path}:{n} is not a JSON object; fix or delete that line") from None
+        if not isinstance(row, dict) or ITERATION not in row:
+            raise ValueError(f"{path}:{n} is not a metrics row (no {ITERATION!r} key)")
+        rows.append(row)
+    return rows
+
+
+def read_metrics(path: Path) -> list[dict]:
+    """All rows of a metrics JSON-lines file, in file order (null values read as None).
+
+    A torn (unparsable) last line, as a crash mid-write leaves, is skipped.
+    FileNotFoundError if there is no such file; ValueError for a bad line elsewhere.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no metrics file at {path}: train first (it is written as iterations complete)")
+    return _read_lines(path)
+
+
+class MetricsWriter:
+    """Append metrics rows to a JSON-lines file, flushing after every `write`.
+
+    `resume_from=k` first rewrites the file keeping only rows with `iteration < k` (and drops a
+    torn last line), so a run resumed from the checkpoint of iteration k writes exactly what an
+    uninterrupted run would. Pass `resume_from=0` for a fresh run (empties the file);
+    `resume_from=None` appends to whatever is there.
+    """
+
+    def __init__(self, path: Path, resume_from: int | None = None):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if resume_from is not None:
+            keep = []
+            if self.path.is_file():
+                keep = [r for r in _read_lines(self.path) if r[ITERATION] < int(resume_from)]
+            tmp = self.path.with_name(self.path.name + ".tmp")
+            with open(tmp, "w") as f:
+                for r in keep:
+                    f.write(json.dumps(r, allow_nan=False) + "\n")
+            os.replace(tmp, self.path)
+        elif self.path.is_file() and self.path.stat().st_size:
+            with open(self.path, "rb") as f:  # make sure appended rows start on a new line
+                f.seek(-1, os.SEEK_END)
+                torn = f.read(1) != b"\n"
+            if torn:
+                with open(self.path, "a") as f:
+                    f.write("\n")
+        self._file: TextIO | None = open(self.path, "a")
+
+    def write(self, rows: Iterable[Mapping[str, Any]]) -> None:
+        """Append `rows` (dicts with an "iteration" key; non-finite floats -> null) and flush."""
+        if self._file is None:
+            raise ValueError(f"MetricsWriter({self.path}) is closed")
+        text = "".join(json.dumps(_clean_row(r), allow_nan=False) + "\n" for r in rows)
+        self._file.write(text)
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> "MetricsWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def format_hms(seconds: float) -> str:
+    """`h:mm:ss` of a duration in seconds ("-:--:--" if unknown)."""
+    if seconds is None or not math.isfinite(seconds) or seconds < 0:
+        return "-:--:--"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def _si(x: float) -> str:
+    for div, unit in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if abs(x) >= div:
+            return f"{x / div:.2f}{unit}"
+    return f"{x:.0f}"
+
+
+def _summarise(rows_or_summary: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    rows = [rows_or_summary] if isinstance(rows_or_summary, Mapping) else list(rows_or_summary)
+    out: dict[str, float] = {}
+    keys = {k for r in rows for k in r}
+    for k in keys:
+        vals = []
+        for r in rows:
+            v = r.get(k)
+            if isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(float(v)):
+                vals.append(float(v))
+        if vals:
+            out[k] = sum(vals) / len(vals)
+    return out
+
+
+class Progress:
+    """One-line terminal progress: iteration/total, mean return, terrain level, transitions/s, times.
+
+    `update(iteration, rows_or_summary)`: `iteration` is the last completed iteration (0-based,
+    as in the rows), so `iteration + 1` of `total` are done; `rows_or_summary` is one dict or a
+    list of rows (values averaged over the rows). On a TTY the line is redrawn in place with a
+    carriage return; otherwise every call prints a new line. ETA is from the rate since the
+    Progress was created (iterations done before `start`, e.g. when resuming, do not count).
+    """
+
+    def __init__(self, total: int, start: int = 0, stream: TextIO | None = None):
+        self.total = int(total)
+        self.start = int(start)
+        self.stream = sys.stderr if stream is None else stream
+        self._t0 = time.monotonic()
+        self._width = 0
+        try:
+            self._tty = bool(self.stream.isatty())
+        except (AttributeError, ValueError):
+            self._tty = False
+
+    def line(self, iteration: int, rows_or_summary: Any) -> str:
+        s = _summarise(rows_or_summary)
+        done = int(iteration) + 1
+        elapsed = time.monotonic() - self._t0
+        rate = (done - self.start) / elapsed if elapsed > 0 and done > self.start else float("nan")
+        eta = (self.total - done) / rate if math.isfinite(rate) and rate > 0 else float("nan")
+        w = len(str(self.total))
+        parts = [f"it {done:>{w}d}/{self.total} ({100.0 * done / max(self.total, 1):5.1f}%)"]
+        parts.append(f"return {s[EPISODE_RETURN]:8.2f}" if EPISODE_RETURN in s else "return       -")
+        parts.append(f"level {s[TERRAIN_MEAN_LEVEL]:5.2f}" if TERRAIN_MEAN_LEVEL in s else "level     -")
+        if TRANSITIONS_PER_S in s:
+            parts.append(f"{_si(s[TRANSITIONS_PER_S])} trans/s")
+        parts.append(f"elapsed {format_hms(elapsed)}")
+        parts.append(f"ETA {format_hms(eta if done < self.total else 0.0)}")
+        return " | ".join(parts)
+
+    def update(self, iteration: int, rows_or_summary: Any) -> None:
+        text = self.line(iteration, rows_or_summary)
+        if self._tty:
+            pad = max(self._width - len(text), 0)
+            self.stream.write("\r" + text + " " * pad)
+            self._width = len(text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the in-place line (TTY) with a newline."""
+        if self._tty and self._width:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._width = 0

@@ -1,0 +1,224 @@
+"""Training-curve figures from a `metrics.jsonl` (see `swaqjax.metrics` for the keys).
+
+Figures are drawn with matplotlib's object API on an Agg canvas (no pyplot, no display, no
+global backend change). Each curve is the raw per-iteration value drawn faint, with a centred
+moving average (`smooth` iterations, NaN-aware, shrinking at the ends) on top.
+
+    plot_training_curves(Path("runs/go1/metrics.jsonl"), Path("runs/go1/plots"))
+    plot_comparison({"swaq": "runs/a/metrics.jsonl", "mlp": "runs/b/metrics.jsonl"}, "cmp.png")
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from swaqjax import metrics as M
+
+# The paper's three panels: (key, title, y label)
+PAPER_PANELS = (
+    (M.EPISODE_RETURN, "Mean episode return", "return"),
+    (M.TERRAIN_MEAN_LEVEL, "Mean terrain level", "level"),
+    (M.TRACKING_LIN_VEL_REWARD, "Linear-velocity tracking reward", "reward"),
+)
+
+# losses.png: (title, keys overlaid, log-y)
+LOSS_PANELS = (
+    ("Total loss", (M.LOSS_TOTAL,), False),
+    ("Policy loss", (M.LOSS_POLICY,), False),
+    ("Value loss", (M.LOSS_VALUE,), False),
+    ("Entropy", (M.LOSS_ENTROPY,), False),
+    ("Reconstruction loss", (M.LOSS_RECON, M.RECON_VELOCITY, M.RECON_OBSERVATION, M.RECON_HEIGHT_SCAN), False),
+    ("Approx. KL", (M.PPO_KL,), True),
+    ("Learning rate", (M.PPO_LEARNING_RATE,), True),
+    ("Transitions / s", (M.TRANSITIONS_PER_S,), False),
+)
+
+_DPI = 110
+
+
+def smooth_curve(y: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average of `y` over `window` samples, ignoring NaNs (NaN where none).
+
+    Near the ends the window shrinks symmetrically (half-width min(window // 2, i, n - 1 - i)),
+    so a trend is not biased at the edges and the first/last points are the raw values.
+    """
+    y = np.asarray(y, dtype=float)
+    n, half = y.size, int(window) // 2
+    if half < 1 or n == 0:
+        return y.copy()
+    valid = np.isfinite(y)
+    csum = np.concatenate([[0.0], np.cumsum(np.where(valid, y, 0.0))])
+    ccnt = np.concatenate([[0], np.cumsum(valid)])
+    i = np.arange(n)
+    h = np.minimum(half, np.minimum(i, n - 1 - i))
+    lo, hi = i - h, i + h + 1
+    total, count = csum[hi] - csum[lo], ccnt[hi] - ccnt[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def _load(metrics_path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    metrics_path = Path(metrics_path)
+    rows = M.read_metrics(metrics_path)
+    if not rows:
+        raise ValueError(f"metrics file {metrics_path} has no rows: nothing to plot (train for an iteration first)")
+    rows = sorted(rows, key=lambda r: r[M.ITERATION])
+    it = np.array([r[M.ITERATION] for r in rows], dtype=float)
+    keys = sorted({k for r in rows for k in r if k != M.ITERATION})
+    series = {}
+    for k in keys:
+        vals = [r.get(k) for r in rows]
+        arr = np.array([float(v) if isinstance(v, (int, float)) and v is not None else np.nan for v in vals])
+        if np.isfinite(arr).any():
+            series[k] = arr
+    return it, series
+
+
+def _figure(nrows: int, ncols: int, panel_w: float, panel_h: float):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(panel_w * ncols, panel_h * nrows), dpi=_DPI, layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    return fig, axes
+
+
+def _curve(ax, x: np.ndarray, y: np.ndarray, window: int, color=None, label: str | None = None) -> None:
+    (raw,) = ax.plot(x, y, color=color, alpha=0.25, linewidth=0.8)
+    ax.plot(x, smooth_curve(y, window), color=raw.get_color(), linewidth=1.6, label=label)
+
+
+def _note(ax, title: str, text: str) -> None:
+    ax.set_title(title, fontsize=10)
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=9, color="0.4", wrap=True)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _style(ax, title: str, ylabel: str | None = None, log: bool = False) -> None:
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("iteration", fontsize=8)
+    if ylabel:
+        ax.set_ylabel(ylabel, fontsize=8)
+    if log:
+        ax.set_yscale("log")
+    ax.tick_params(which="both", labelsize=7)
+    ax.grid(True, alpha=0.3)
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=_DPI)
+    return path
+
+
+def plot_training_curves(metrics_path: Path, out_dir: Path, title: str = "", smooth: int = 20) -> list[Path]:
+    """Write `curves.png`, `losses.png`, `rewards.png` into `out_dir`; return their paths.
+
+    curves.png: the paper's panels (mean episode return, mean terrain level, `reward/tracking_lin_vel`)
+    against iteration. losses.png: total/policy/value/entropy/reconstruction losses, KL, learning
+    rate, throughput. rewards.png: every `reward/*` term in a grid (reward-table order, then others). `smooth` is the moving-average
+    window in iterations. A metric absent from the file leaves its panel with a note. ValueError
+    if the file has no rows; FileNotFoundError if it does not exist.
+    """
+    it, series = _load(metrics_path)
+    out_dir = Path(out_dir)
+    suffix = f" - {title}" if title else ""
+    paths = []
+
+    fig, axes = _figure(1, len(PAPER_PANELS), 4.2, 3.2)
+    for ax, (key, name, ylabel) in zip(axes, PAPER_PANELS):
+        if key in series:
+            _curve(ax, it, series[key], smooth)
+            _style(ax, name, ylabel)
+        else:
+            _note(ax, name, f"no '{key}' in metrics")
+    fig.suptitle(f"Training curves{suffix}")
+    paths.append(_save(fig, out_dir / "curves.png"))
+
+    fig, axes = _figure(2, 4, 3.4, 2.7)
+    for ax, (name, keys, log) in zip(axes, LOSS_PANELS):
+        present = [k for k in keys if k in series]
+        if not present:
+            _note(ax, name, "no " + ", ".join(f"'{k}'" for k in keys) + " in metrics")
+            continue
+        for k in present:
+            y = series[k]
+            if log and not (y[np.isfinite(y)] > 0).all():
+                log = False
+            _curve(ax, it, y, smooth, label=k if len(present) > 1 else None)
+        _style(ax, name, log=log)
+        if len(present) > 1:
+            ax.legend(fontsize=6)
+    fig.suptitle(f"Losses and optimiser{suffix}")
+    paths.append(_save(fig, out_dir / "losses.png"))
+
+    from swaqjax.config import REWARD_TERMS
+
+    order = {f"{M.REWARD_PREFIX}{t}": n for n, t in enumerate(REWARD_TERMS)}  # the paper's table order
+    terms = sorted((k for k in series if k.startswith(M.REWARD_PREFIX)), key=lambda k: (order.get(k, len(order)), k))
+    ncols = min(5, max(len(terms), 1))
+    nrows = max(math.ceil(len(terms) / ncols), 1)
+    fig, axes = _figure(nrows, ncols, 2.9, 2.2)
+    if not terms:
+        _note(axes[0], "Reward terms", f"no '{M.REWARD_PREFIX}*' keys in metrics")
+    for ax, k in zip(axes, terms):
+        _curve(ax, it, series[k], smooth)
+        _style(ax, k[len(M.REWARD_PREFIX):])
+    for ax in axes[len(terms) if terms else 1:]:
+        ax.set_axis_off()
+    fig.suptitle(f"Reward terms (per iteration){suffix}")
+    paths.append(_save(fig, out_dir / "rewards.png"))
+    return paths
+
+
+def plot_comparison(
+    runs: Mapping[str, Path | str], out_path: Path, title: str = "", smooth: int = 20
+) -> Path:
+    """Overlay several runs (label -> metrics.jsonl) on the paper's three panels; write `out_path`.
+
+    A run lacking a metric is left out of that panel (a panel no run has gets a note). ValueError
+    if `runs` is empty or any run's file has no rows.
+    """
+    if not runs:
+        raise ValueError("plot_comparison needs at least one run (label -> metrics.jsonl)")
+    data = {label: _load(Path(p)) for label, p in runs.items()}
+    fig, axes = _figure(1, len(PAPER_PANELS), 4.2, 3.2)
+    colors = [f"C{i}" for i in range(len(data))]
+    for ax, (key, name, ylabel) in zip(axes, PAPER_PANELS):
+        drawn = False
+        for color, (label, (it, series)) in zip(colors, data.items()):
+            if key in series:
+                _curve(ax, it, series[key], smooth, color=color, label=label)
+                drawn = True
+        if drawn:
+            _style(ax, name, ylabel)
+            ax.legend(fontsize=7)
+        else:
+            _note(ax, name, f"no run has '{key}'")
+    fig.suptitle(title or "Comparison")
+    return _save(fig, Path(out_path))
+
+
+def _main(argv: Sequence[str] | None = None) -> None:
+    import argparse
+
+    p = argparse.ArgumentParser(description="Plot training curves from metrics.jsonl files.")
+    p.add_argument("metrics", nargs="+", help="metrics.jsonl (one: curves; several as label=path: comparison)")
+    p.add_argument("--out", required=True, help="output dir (one run) or PNG path (comparison)")
+    p.add_argument("--smooth", type=int, default=20)
+    p.add_argument("--title", default="")
+    a = p.parse_args(argv)
+    if len(a.metrics) == 1 and "=" not in a.metrics[0]:
+        for path in plot_training_curves(Path(a.metrics[0]), Path(a.out), a.title, a.smooth):
+            print(path)
+    else:
+        runs = dict(m.split("=", 1) if "=" in m else (Path(m).parent.name, m) for m in a.metrics)
+        print(plot_comparison(runs, Path(a.out), a.title, a.smooth))
+
+
+if __name__ == "__main__":
+    _main()

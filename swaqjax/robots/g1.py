@@ -1,0 +1,59 @@
+"""Unitree G1 humanoid, legs + waist yaw (13 actuated joints), from example-robot-data's
+`g1_29dof_rev_1_0.urdf`.
+
+The other 16 joints (waist roll/pitch, arms, wrists) are welded in `build.py` (arms hanging
+slightly abducted with the elbows bent), so torso, head and arms are one rigid body with
+`waist_yaw_link`. Default pose and PD gains from unitree_rl_gym's G1 config (the waist gains
+from its 23/29-dof variants). Per-leg joint order: hip pitch, hip roll, hip yaw, knee,
+ankle pitch, ankle roll; left leg, right leg, then `waist_yaw_joint`.
+
+Each foot collides through two capsules along the sole (radius 0.01 m, heel x = -0.055 to toe
+x = 0.125 in the ankle-roll frame, y = +-0.0275); the foot site is at the sole centre, on
+its bottom face (0.035 m below the ankle-roll joint), so a flat foot in contact has its site
+at ground height.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swaqjax.robots.spec import RobotSpec
+
+_LEG = ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll")
+
+
+def _grid(lo: float, hi: float, n: int) -> tuple[float, ...]:
+    return tuple(round(float(v), 6) for v in np.linspace(lo, hi, n))
+
+
+_LEG_POSE = (-0.1, 0.0, 0.0, 0.3, -0.2, 0.0)
+_LEG_KP = (100.0, 100.0, 100.0, 150.0, 40.0, 40.0)
+_LEG_KD = (2.0, 2.0, 2.0, 4.0, 2.0, 2.0)
+_LEG_EFFORT = (88.0, 139.0, 88.0, 139.0, 35.0, 35.0)  # URDF <limit effort>
+
+G1 = RobotSpec(
+    name="g1",
+    mjcf="g1/g1.xml",
+    joint_names=tuple(f"{side}_{j}_joint" for side in ("left", "right") for j in _LEG) + ("waist_yaw_joint",),
+    default_pose=_LEG_POSE * 2 + (0.0,),
+    kp=_LEG_KP * 2 + (200.0,),
+    kd=_LEG_KD * 2 + (5.0,),
+    effort_limit=_LEG_EFFORT * 2 + (88.0,),
+    action_scale=0.25,
+    base_body="pelvis",
+    imu_site="imu",
+    feet_sites=("left_foot_site", "right_foot_site"),
+    feet_geoms=(("left_foot_0", "left_foot_1"), ("right_foot_0", "right_foot_1")),
+    feet_left_right=((0, 1),),
+    # lowest sole point of the default pose touches z = 0 at a pelvis height of 0.78420 m
+    # (build.standing_height), plus 1 cm clearance
+    init_base_height=0.7942,
+    termination_height=0.45,
+    gait_period=0.8,
+    gait_offsets=(0.0, 0.5),  # left, right
+    stance_fraction=0.5,
+    feet_min_distance=0.18,
+    max_foot_force=500.0,
+    scan_x=_grid(-0.4, 0.4, 9),
+    scan_y=_grid(-0.25, 0.25, 6),
+)

@@ -1,0 +1,61 @@
+"""Unitree Go1 (12 actuated joints, point feet), from example-robot-data's `go1.urdf`.
+
+Legged_gym's Go1 setup: default pose, PD gains, action scale and the 17 x 11 height scan.
+Feet and per-leg joints are ordered FR, FL, RR, RL.
+
+How the paper's biped-flavoured reward terms read on a quadruped:
+
+* `feet_distance` uses `feet_left_right = ((FL, FR), (RL, RR))`: the lateral (yaw-frame y)
+  distance between the front feet and between the rear feet, each penalised below
+  `feet_min_distance` (0.15 m; the default stance is ~0.25 m wide);
+* `feet_swing_force` / `feet_stance_velocity` follow the trot schedule (`gait_offsets`:
+  FR & RL in phase, FL & RR half a period later);
+* `feet_force` penalises a vertical foot force above `max_foot_force` (100 N per foot; the
+  robot weighs ~128 N);
+* `feet_flat_orientation` is meaningless for point feet: its weight is 0 (`reward_weights`).
+
+Foot geoms are the URDF's foot spheres (radius 0.02 m); the foot sites sit at the sphere
+centres, so a foot in contact has its site 0.02 m above the ground.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swaqjax.robots.spec import RobotSpec
+
+_LEGS = ("FR", "FL", "RR", "RL")
+
+
+def _grid(lo: float, hi: float, n: int) -> tuple[float, ...]:
+    return tuple(round(float(v), 6) for v in np.linspace(lo, hi, n))
+
+
+GO1 = RobotSpec(
+    name="go1",
+    mjcf="go1/go1.xml",
+    joint_names=tuple(f"{leg}_{part}_joint" for leg in _LEGS for part in ("hip", "thigh", "calf")),
+    # legged_gym Go1: hips -0.1 (right) / +0.1 (left), thighs 0.8 front / 1.0 rear, calves -1.5
+    default_pose=(-0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5),
+    kp=(20.0,) * 12,
+    kd=(0.5,) * 12,
+    effort_limit=(23.7, 23.7, 35.55) * 4,  # URDF <limit effort>: hip, thigh, calf
+    action_scale=0.25,
+    base_body="trunk",
+    imu_site="imu",
+    feet_sites=tuple(f"{leg}_foot_site" for leg in _LEGS),
+    feet_geoms=tuple((f"{leg}_foot",) for leg in _LEGS),
+    feet_left_right=((1, 0), (3, 2)),  # (FL, FR), (RL, RR)
+    # lowest foot point of the default pose touches z = 0 at a trunk height of 0.32177 m
+    # (build.standing_height), plus 1 cm clearance
+    init_base_height=0.3318,
+    termination_height=0.12,
+    gait_period=0.5,
+    gait_offsets=(0.0, 0.5, 0.5, 0.0),  # FR, FL, RR, RL: trot, diagonal pairs in phase
+    stance_fraction=0.5,
+    feet_min_distance=0.15,
+    max_foot_force=100.0,
+    scan_x=_grid(-0.8, 0.8, 17),
+    scan_y=_grid(-0.5, 0.5, 11),
+    reward_weights=(("feet_flat_orientation", 0.0),),
+)

@@ -1,0 +1,384 @@
+"""Training: `python -m swaqjax.train --robot go1 [--method swaq] [--preset paper|smoke] ...`.
+
+The loop reads like prose (rsl_rl): rollout -> GAE -> update -> log -> checkpoint.
+
+* `iteration(trainer, ts)`: one jitted PPO iteration (rollout of T steps of N envs, GAE,
+  `num_epochs` x `num_minibatches` updates), returning the new `TrainState` and scalar metrics.
+* `run_chunk`: `jax.lax.scan` of `iteration` over a chunk of iterations inside ONE jit, with the
+  state buffers donated; the host only logs, checkpoints and times between chunks.
+* Envs are sharded over all local devices along the batch axis (`jax.sharding`), parameters
+  replicated; XLA inserts the gradient reduction.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import signal
+import sys
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any, NamedTuple, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from mujoco import mjx
+
+from swaqjax import config as C
+from swaqjax.algo import update as U
+from swaqjax.algo.gae import compute_gae, normalize
+from swaqjax.algo.losses import RunningStats
+from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
+from swaqjax.checkpoint import Checkpointer, CheckpointError, check_resume_config, read_config, write_config
+from swaqjax.env import LocomotionEnv
+from swaqjax.methods import get_method, make_networks, target_slices
+from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows, read_metrics
+from swaqjax.robots import get_robot
+from swaqjax.types import TrainState
+
+RUNS_DIR = Path("runs")
+
+
+class Trainer(NamedTuple):
+    """Everything static about a run: config, env, networks, optimiser, device mesh."""
+
+    cfg: C.TrainConfig
+    env: LocomotionEnv
+    policy: Policy
+    optimizer: Any
+    recon_index: np.ndarray  # [Y'] indices of the method's targets in y
+    recon_groups: dict  # group -> indices into y
+    mesh: Mesh
+
+
+def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = None) -> Trainer:
+    """Validate `cfg` and build the env (terrain, MJX model), networks and optimiser."""
+    C.validate(cfg)
+    devices = list(devices if devices is not None else jax.local_devices())
+    if cfg.env.num_envs % len(devices):
+        raise ValueError(f"config env.num_envs = {cfg.env.num_envs} must be a multiple of the "
+                         f"{len(devices)} local devices it is sharded over")
+    robot, method = get_robot(cfg.robot), get_method(cfg.method)
+    env = LocomotionEnv(robot, cfg.env)
+    dims = env.target_dims
+    actor, critic = make_networks(method, cfg.network, env.action_size, dims)
+    all_slices = target_slices(get_method("swaq"), dims)
+    groups = {g: np.arange(s.start, s.stop) for g, s in all_slices.items()}
+    mine = target_slices(method, dims)
+    index = np.concatenate([groups[g] for g in mine]) if mine else np.zeros(0, np.int32)
+    mesh = Mesh(np.array(devices), ("envs",))
+    return Trainer(cfg, env, Policy(actor, critic, method), U.make_optimizer(cfg.ppo), index, groups, mesh)
+
+
+def init_state(tr: Trainer, key: jax.Array) -> TrainState:
+    """Fresh parameters, optimiser, target statistics, N reset envs and zero recurrent state."""
+    cfg, n = tr.cfg, tr.cfg.env.num_envs
+    k_env, k_actor, k_critic, k_run = jax.random.split(key, 4)
+    env_state = jax.vmap(tr.env.reset)(jax.random.split(k_env, n))
+    obs_dim = {k: v.shape[-1] for k, v in env_state.obs.items()}
+    a_carry = tr.policy.actor.initialize_carry(n)
+    c_carry = tr.policy.critic.initialize_carry(n)
+    first = jnp.ones((1, n), bool)
+    actor_in = jnp.zeros((1, n, sum(obs_dim[k] for k in tr.policy.method.actor_inputs)))
+    params = {
+        "actor": tr.policy.actor.init(k_actor, a_carry, actor_in, first),
+        "critic": tr.policy.critic.init(k_critic, c_carry, jnp.zeros((1, n, obs_dim["critic"])), first),
+    }
+    return TrainState(
+        params=params,
+        opt_state=tr.optimizer.init(params),
+        target_stats=RunningStats.create(env_state.target.shape[-1]),
+        learning_rate=jnp.asarray(cfg.ppo.learning_rate, jnp.float32),
+        env_state=env_state,
+        actor_carry=a_carry,
+        critic_carry=c_carry,
+        is_first=jnp.ones((n,), bool),
+        rng=k_run,
+        iteration=jnp.zeros((), jnp.int32),
+    )
+
+
+def shardings(tr: Trainer, ts: TrainState) -> TrainState:
+    """Per-leaf shardings: env-batched leaves split over the `envs` axis, the rest replicated."""
+    env_axis = NamedSharding(tr.mesh, PartitionSpec("envs"))
+    replicated = NamedSharding(tr.mesh, PartitionSpec())
+    batched = {"env_state", "actor_carry", "critic_carry", "is_first"}
+    return TrainState(**{
+        f.name: jax.tree.map(lambda _: env_axis if f.name in batched else replicated, getattr(ts, f.name))
+        for f in dataclasses.fields(ts)
+    })
+
+
+def place(tr: Trainer, ts: TrainState) -> TrainState:
+    """Put `ts` on the mesh. Leaves are copied first: the chunk donates its input, and XLA refuses
+    to donate one buffer twice (e.g. an LSTM carry whose c and h are the same zeros)."""
+    return jax.device_put(jax.tree.map(lambda x: jnp.array(x, copy=True), ts), shardings(tr, ts))
+
+
+def _env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax.Array]:
+    """Per-iteration scalars from the per-step env sums [T] of the rollout."""
+    steps = sums["episode/done"].shape[0] * n
+    done = jnp.sum(sums["episode/done"])
+    finished = lambda k: jnp.where(done > 0, jnp.sum(sums[k]) / jnp.maximum(done, 1.0), jnp.nan)  # noqa: E731
+    out = {k: jnp.sum(v) / steps / dt for k, v in sums.items() if k.startswith("reward/")}
+    out["episode/return"] = finished("episode/return")
+    out["episode/length"] = finished("episode/length")
+    out["episode/terminated_frac"] = jnp.sum(sums["episode/terminated"]) / jnp.maximum(done, 1.0)
+    out["episode/finished"] = done
+    out["tracking/vx_error"] = jnp.sum(sums["tracking/vx_error"]) / steps
+    return out
+
+
+def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Array]]:
+    """One PPO iteration: rollout -> GAE -> target statistics -> update. Pure; jit it."""
+    cfg, n = tr.cfg, tr.cfg.env.num_envs
+    rng, k_roll, k_upd = jax.random.split(ts.rng, 3)
+    start = RolloutCarry(ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first, k_roll)
+    params = ts.params
+    end, traj, sums = rollout(tr.policy, params, jax.vmap(tr.env.step), start, cfg.ppo.num_steps)
+
+    last_value = bootstrap_value(tr.policy, params, end)
+    adv, returns = compute_gae(traj.reward, traj.value, traj.terminated, traj.truncated, last_value,
+                               cfg.ppo.gamma, cfg.ppo.gae_lambda)
+    stats = ts.target_stats.update(traj.target)
+    weight = stats.weights(cfg.ppo.target_norm_eps)[tr.recon_index]
+    batch = U.Batch(traj, normalize(adv), returns, ts.actor_carry, ts.critic_carry)
+    with jax.default_matmul_precision(cfg.ppo.matmul_precision):
+        upd, loss_metrics, recon_err = U.update(
+            U.UpdateCarry(params, ts.opt_state, ts.learning_rate, k_upd), batch, tr.policy, tr.optimizer,
+            jnp.asarray(tr.recon_index), weight, cfg.ppo)
+
+    levels = end.env_state.info.level
+    metrics = _env_metrics(sums, n, tr.env.dt)
+    metrics.update(loss_metrics)
+    metrics["terrain/mean_level"] = jnp.mean(levels.astype(jnp.float32))
+    metrics["terrain/max_level"] = jnp.max(levels).astype(jnp.float32)
+    metrics["value/mean"] = jnp.mean(traj.value)
+    metrics["policy/action_std"] = jnp.mean(jnp.exp(upd.params["actor"]["params"]["log_std"]))
+    for g, idx in tr.recon_groups.items():
+        if np.isin(idx, tr.recon_index).all():
+            metrics[f"recon/{g}"] = jnp.mean(recon_err[idx])
+    new = TrainState(
+        params=upd.params, opt_state=upd.opt_state, target_stats=stats, learning_rate=upd.learning_rate,
+        env_state=end.env_state, actor_carry=end.actor_carry, critic_carry=end.critic_carry,
+        is_first=end.is_first, rng=rng, iteration=ts.iteration + 1,
+    )
+    return new, metrics
+
+
+def make_chunk_fn(tr: Trainer, length: int):
+    """A jitted `ts -> (ts, metrics [length])` running `length` iterations in one `lax.scan`."""
+
+    def chunk(ts: TrainState):
+        return jax.lax.scan(lambda s, _: iteration(tr, s), ts, None, length=length)
+
+    return jax.jit(chunk, donate_argnums=0)
+
+
+# ----------------------------------------------------------------------------------- host loop
+
+
+def _schedule(start: int, total: int, chunk: int, every: int) -> list[int]:
+    """Chunk lengths from iteration `start` to `total`, never crossing a checkpoint boundary."""
+    out, i = [], start
+    while i < total:
+        nxt = min(i + chunk, (i // every + 1) * every, total)
+        out.append(nxt - i)
+        i = nxt
+    return out
+
+
+class TrainingDiverged(RuntimeError):
+    pass
+
+
+def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = print,
+          progress_stream=None) -> TrainState:
+    """Train `cfg` into `run_dir` (metrics.jsonl, config.json, checkpoints/). Returns the final state.
+
+    With `resume`, continue from the latest checkpoint of `run_dir`; the config must match the
+    saved one (bar `iterations`), and the metrics file is cut back to the checkpoint so a
+    resumed run writes what an uninterrupted one would.
+    """
+    run_dir = Path(run_dir)
+    cfg_dict = C.to_dict(cfg)
+    if resume:
+        if not run_dir.is_dir():
+            raise FileNotFoundError(f"--resume: run directory {run_dir} does not exist; start it without --resume")
+        check_resume_config(run_dir, cfg_dict)
+    elif (run_dir / "checkpoints").exists() and any((run_dir / "checkpoints").iterdir()):
+        raise FileExistsError(f"{run_dir} already holds checkpoints: pass --resume to continue it, "
+                              "or choose another --run name")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_config(run_dir, cfg_dict)
+
+    tr = build_trainer(cfg)
+    _describe(tr, log)
+    ts = init_state(tr, jax.random.key(cfg.seed)) if not resume else None
+    ckpt = Checkpointer(run_dir, keep=cfg.keep_checkpoints, config=cfg_dict)
+    if resume:
+        target = jax.eval_shape(lambda: checkpoint_view(init_state(tr, jax.random.key(cfg.seed))))
+        ts = from_checkpoint_view(tr, ckpt.restore(_with_shardings(target, shardings(tr, target))))
+        log(f"resumed {run_dir} at iteration {int(ts.iteration)}")
+    ts = place(tr, ts)
+    start = int(ts.iteration)
+    writer = MetricsWriter(run_dir / "metrics.jsonl", resume_from=start if resume else 0)
+    progress = Progress(cfg.iterations, start=start, stream=progress_stream)
+    fns: dict[int, Any] = {}
+    interrupted = {"flag": False}
+
+    def on_sigint(signum, frame):
+        interrupted["flag"] = True
+        log("\ninterrupt: finishing the current chunk, then saving a checkpoint (Ctrl-C again to abort)")
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    old_handler = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
+    try:
+        it = start
+        for length in _schedule(start, cfg.iterations, cfg.chunk, cfg.checkpoint_every):
+            if length not in fns:
+                fns[length] = make_chunk_fn(tr, length)
+            t0 = time.perf_counter()
+            new_ts, metrics = fns[length](ts)
+            metrics = jax.device_get(metrics)
+            seconds = time.perf_counter() - t0
+            rows = chunk_to_rows(metrics, it)
+            bad = [r["iteration"] for r in rows if r.get("loss/total") is None]
+            for r in rows:
+                r["time/iteration_s"] = seconds / length
+                r["time/transitions_per_s"] = cfg.batch_size * length / seconds
+            if bad:
+                writer.write([r for r in rows if r["iteration"] < bad[0]])
+                last = ckpt.latest_iteration()
+                raise TrainingDiverged(
+                    f"NaN/inf in the loss at iteration {bad[0]}: training stopped; the last good checkpoint is "
+                    f"{'iteration ' + str(last) if last is not None else 'none'} in {run_dir / 'checkpoints'}. "
+                    "Lower ppo.learning_rate or check the env (per-term rewards in metrics.jsonl).")
+            ts, it = new_ts, it + length
+            writer.write(rows)
+            progress.update(it - 1, rows)
+            if it == start + length and jax.default_backend() == "cpu":
+                _cpu_notice(cfg, rows[-1]["time/transitions_per_s"], log)
+            if it % cfg.checkpoint_every == 0 or it == cfg.iterations or interrupted["flag"]:
+                ckpt.save(it, checkpoint_view(ts))
+            if interrupted["flag"]:
+                log(f"saved checkpoint at iteration {it}; resume with --resume --run {run_dir.name}")
+                break
+    finally:
+        progress.close()
+        writer.close()
+        ckpt.close()
+        if old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
+    return ts
+
+
+# mjx.Data fields that carry state between steps; all others are recomputed by the next mjx.step
+SIM_FIELDS = ("qpos", "qvel", "qacc_warmstart", "ctrl", "act", "qfrc_applied", "xfrc_applied", "time")
+
+
+def checkpoint_view(ts: TrainState) -> TrainState:
+    """`ts` with the env's mjx.Data cut to `SIM_FIELDS` (non-empty ones): what a checkpoint stores.
+
+    The derived fields (kinematics, contacts, constraint Jacobians) are recomputed from these at
+    the start of every physics step, so dropping them loses nothing and keeps checkpoints small.
+    """
+    data = ts.env_state.data
+    sim = {k: getattr(data, k) for k in SIM_FIELDS if getattr(data, k).size}
+    return ts.replace(env_state=ts.env_state.replace(data=sim))
+
+
+def from_checkpoint_view(tr: Trainer, view: TrainState) -> TrainState:
+    """Inverse of `checkpoint_view`: fresh batched mjx.Data with the stored fields put back."""
+    n = tr.cfg.env.num_envs
+    template = jax.jit(jax.vmap(lambda _: mjx.make_data(tr.env.em.mjx_model)))(jnp.arange(n))
+    return view.replace(env_state=view.env_state.replace(data=template.replace(**view.env_state.data)))
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _with_shardings(abstract: Any, sh: Any) -> Any:
+    return jax.tree.map(lambda a, s: jax.ShapeDtypeStruct(a.shape, a.dtype, sharding=s), abstract, sh)
+
+
+def _describe(tr: Trainer, log: Any) -> None:
+    cfg = tr.cfg
+    devs = tr.mesh.devices.ravel()
+    log(f"swaqjax: {cfg.robot} / {cfg.method}, {cfg.env.num_envs} envs x {cfg.ppo.num_steps} steps = "
+        f"{cfg.batch_size} transitions/iteration, {cfg.iterations} iterations; "
+        f"{len(devs)} x {devs[0].device_kind} ({jax.default_backend()})")
+
+
+def _cpu_notice(cfg: C.TrainConfig, rate: float, log: Any) -> None:
+    paper = C.TrainConfig()
+    hours = paper.iterations * paper.batch_size / max(rate, 1e-9) / 3600
+    mine = cfg.iterations * cfg.batch_size / max(rate, 1e-9) / 3600
+    log(f"\nno accelerator: JAX runs on the CPU at ~{rate:,.0f} transitions/s (first chunk, compile included). "
+        f"This run needs ~{mine:.1f} h; the paper protocol (6000 x 98,304) would need ~{hours:,.0f} h here. "
+        "Use PRESET=smoke for a quick check, or a CUDA machine (pip install -e .[cuda]).")
+
+
+# ----------------------------------------------------------------------------------- CLI
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m swaqjax.train", description=__doc__.split("\n")[0])
+    p.add_argument("--robot", default="go1")
+    p.add_argument("--method", default="swaq")
+    p.add_argument("--preset", default="paper", help="paper (default) or smoke")
+    p.add_argument("--num-envs", type=int)
+    p.add_argument("--iterations", type=int)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run", help="run name under runs/ (or a path); default robot_method_sSEED_time")
+    p.add_argument("--resume", action="store_true", help="continue the run from its latest checkpoint")
+    p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE",
+                   help="config overrides by dotted path, e.g. ppo.learning_rate=3e-4")
+    return p.parse_args(argv)
+
+
+def config_from_args(args: argparse.Namespace) -> C.TrainConfig:
+    cfg = C.preset(args.robot, args.method, args.preset)
+    overrides = [f"seed={args.seed}"] + list(args.set)
+    if args.num_envs is not None:
+        overrides.append(f"env.num_envs={args.num_envs}")
+    if args.iterations is not None:
+        overrides.append(f"iterations={args.iterations}")
+    return C.validate(C.apply_overrides(cfg, overrides))
+
+
+def run_dir_for(args: argparse.Namespace) -> Path:
+    if args.run:
+        path = Path(args.run)
+        return path if (path.is_absolute() or path.parent != Path(".")) else RUNS_DIR / path
+    if args.resume:
+        raise SystemExit("--resume needs --run NAME (the run to continue)")
+    return RUNS_DIR / f"{args.robot}_{args.method}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        cfg = config_from_args(args)
+        run_dir = run_dir_for(args)
+        if args.resume:
+            saved = C.from_dict(C.TrainConfig, read_config(run_dir))
+            if args.iterations is None:
+                cfg = dataclasses.replace(cfg, iterations=saved.iterations)
+        print(f"run directory: {run_dir}")
+        train(cfg, run_dir, resume=args.resume)
+    except (ValueError, FileNotFoundError, FileExistsError, CheckpointError, TrainingDiverged) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
