@@ -197,13 +197,15 @@ class TrainingDiverged(RuntimeError):
 
 
 def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = print,
-          progress_stream=None) -> TrainState:
+          progress_stream=None, time_limit_s: float | None = None) -> TrainState:
     """Train `cfg` into `run_dir` (metrics.jsonl, config.json, checkpoints/). Returns the final state.
 
     With `resume`, continue from the latest checkpoint of `run_dir`; the config must match the
     saved one (bar `iterations`), and the metrics file is cut back to the checkpoint so a
-    resumed run writes what an uninterrupted one would.
+    resumed run writes what an uninterrupted one would. With `time_limit_s`, stop (and save a
+    checkpoint) after the first chunk that ends past the limit: a time-boxed job resumes later.
     """
+    t_start = time.perf_counter()
     run_dir = Path(run_dir)
     cfg_dict = C.to_dict(cfg)
     if resume:
@@ -263,10 +265,13 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
             progress.update(it - 1, rows)
             if it == start + length and jax.default_backend() == "cpu":
                 _cpu_notice(cfg, rows[-1]["time/transitions_per_s"], log)
-            if it % cfg.checkpoint_every == 0 or it == cfg.iterations or interrupted["flag"]:
+            out_of_time = time_limit_s is not None and time.perf_counter() - t_start > time_limit_s
+            stop = interrupted["flag"] or out_of_time
+            if it % cfg.checkpoint_every == 0 or it == cfg.iterations or stop:
                 ckpt.save(it, checkpoint_view(ts))
-            if interrupted["flag"]:
-                log(f"saved checkpoint at iteration {it}; resume with --resume --run {run_dir.name}")
+            if stop:
+                why = "interrupted" if interrupted["flag"] else f"time limit of {time_limit_s:.0f} s reached"
+                log(f"\n{why}: saved checkpoint at iteration {it}; continue with --resume --run {run_dir}")
                 break
     finally:
         progress.close()
@@ -339,6 +344,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run", help="run name under runs/ (or a path); default robot_method_sSEED_time")
     p.add_argument("--resume", action="store_true", help="continue the run from its latest checkpoint")
+    p.add_argument("--time-limit-min", type=float, help="stop and checkpoint after this many minutes")
     p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE",
                    help="config overrides by dotted path, e.g. ppo.learning_rate=3e-4")
     return p.parse_args(argv)
@@ -373,7 +379,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.iterations is None:
                 cfg = dataclasses.replace(cfg, iterations=saved.iterations)
         print(f"run directory: {run_dir}")
-        train(cfg, run_dir, resume=args.resume)
+        limit = None if args.time_limit_min is None else 60.0 * args.time_limit_min
+        train(cfg, run_dir, resume=args.resume, time_limit_s=limit)
     except (ValueError, FileNotFoundError, FileExistsError, CheckpointError, TrainingDiverged) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

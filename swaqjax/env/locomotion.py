@@ -153,10 +153,16 @@ class LocomotionEnv(Env):
 
     def reset(self, rng: jax.Array) -> EnvState:
         """A new episode on a random column at a level in [0, max_init_level]."""
-        k_level, k_col, k_spawn, k_info = jax.random.split(rng, 4)
+        k_level, k_col, k_tile = jax.random.split(rng, 3)
         t = self.cfg.terrain
         level = jax.random.randint(k_level, (), 0, t.max_init_level + 1)
         col = jax.random.randint(k_col, (), 0, self.grid.num_cols)
+        return self.reset_on(k_tile, level, col)
+
+    def reset_on(self, rng: jax.Array, level: jax.Array, col: jax.Array) -> EnvState:
+        """A new episode at the centre of tile (level, col) (evaluation uses this directly)."""
+        k_spawn, k_info = jax.random.split(rng)
+        level, col = jnp.asarray(level, jnp.int32), jnp.asarray(col, jnp.int32)
         qpos, qvel, origin = self._spawn(k_spawn, level, col)
         info = self._new_info(k_info, level, col, origin)
         data = mjx.make_data(self.em.mjx_model).replace(qpos=qpos, qvel=qvel)
