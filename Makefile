@@ -30,7 +30,7 @@ eval: setup
 	$(BIN)/python -m swaqjax.eval --run runs/$(RUN)
 
 test: setup
-	$(BIN)/python -m pytest
+	JAX_PLATFORMS=cpu $(BIN)/python -m pytest
 
 assets: setup
 	$(BIN)/python -m swaqjax.robots.build --all

@@ -1,0 +1,755 @@
+"""Throughput benchmark: `python -m swaqjax.bench {ceiling,env,train,all} --robot go1|g1 ...`.
+
+Three layers, each timed on its own so their ratios say where the time goes:
+
+* `ceiling` -- bare MJX physics on the env's own compiled model and heightfield: N robots
+  (`jax.vmap(env.reset)` spawns, standing on their tiles), each control step draws PD targets
+  q* = q0 + 0.25 N(0, 1) held for the step, and each of the `substeps` (4) physics steps
+  recomputes tau = clip(kp (q* - q) - kd qdot, +-effort) (nominal gains, no domain
+  randomisation) before `mjx.step`. No observations, rewards, pushes or resets. The upper bound
+  on what the env can reach with this physics. `--impl warp` runs the same on MJX-Warp.
+* `env` -- the full `LocomotionEnv.step` (pushes, 4 PD substeps with randomised gains and
+  joint friction, contacts, 19 reward terms, observations, termination, curriculum, auto-reset)
+  of `jax.vmap(env.step)` with random N(0, 1) actions.
+* `train` -- whole PPO iterations (`swaqjax.train.make_chunk_fn`: rollout of T steps, GAE,
+  target statistics, `num_epochs` x `num_minibatches` updates), split into the rollout
+  (`rollout` + `bootstrap_value` alone, jitted) and the update (iteration - rollout; the update
+  alone on a stored batch is also timed).
+
+The numbers (all in the JSON under `results[]`, one entry per phase and N):
+
+* `compile_s`: `jit(f).lower(*args).compile()` seconds (tracing + XLA compilation).
+* `warmup_s`: the first call of the compiled function (buffer allocation, autotuning leftovers);
+  not part of the rate.
+* `seconds`: wall time of one timed call, `time.perf_counter` around the call and
+  `jax.block_until_ready` of its output; `reps` (>= 2) calls after the warm-up, each continuing
+  from the previous call's (donated) output. `median`, `min`, `max`, `spread` = (max - min) /
+  median, and the list `all`.
+* `ceiling` / `env`: `steps_per_s` = control steps per second summed over envs = N K / seconds
+  (one control step = 20 ms of simulated time = `substeps` physics steps);
+  `physics_steps_per_s` = that x substeps; `realtime_factor` = simulated s per wall s.
+* `train`: `transitions_per_s` = iterations x batch / seconds (batch = N x T), end to end;
+  `iteration_s` = seconds / iterations; `rollout_s` (rollout + bootstrap value, same state);
+  `update_s` = iteration_s - rollout_s; `update_alone_s` (GAE + statistics + update on a stored
+  batch); `rollout_steps_per_s` = N T / rollout_s (env steps with policy inference);
+  `peak_bytes_in_use`: the process-wide high-water mark of device 0 so far (null where the
+  backend gives no memory stats, e.g. CPU); `program_bytes`: XLA's memory analysis of the
+  compiled chunk (arguments + outputs + temporaries - aliased); `projected_6000`: wall-clock of
+  the paper protocol (6000 iterations x 4096 x 24 transitions) at the measured
+  `transitions_per_s` (ignores host logging/checkpoint time between chunks).
+* scaling (`--devices K1 K2 ... --scaling weak|strong`): weak keeps envs per device fixed
+  (N_K = N x K), strong keeps the total N fixed; in both, efficiency_K = rate_K / (K / K0 x
+  rate_K0) with K0 the smallest K (normally 1): 1.0 is perfect linear scaling of
+  transitions/s with the device count (strong scaling: speed-up / K).
+
+Progress goes to stderr (flushed: each phase can take minutes on a GPU); the table to stdout;
+the JSON to `--json` (default runs/bench/<command>_<robot>_<timestamp>.json). On a CPU backend N,
+K and the iteration count are capped so a run finishes; the JSON's `notes` says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import importlib.metadata
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+from swaqjax import config as C
+
+COMMANDS = ("ceiling", "env", "train", "all")
+PAPER_NUM_ENVS = 4096
+GPU_DEFAULTS = {"num_envs": PAPER_NUM_ENVS, "steps": 100, "iterations": 5}
+CPU_CAPS = {"num_envs": 32, "steps": 10, "iterations": 2}  # the CPU default and ceiling of each
+TARGET_NOISE = 0.25  # [rad] ceiling: joint targets q0 + TARGET_NOISE * N(0, 1)
+BENCH_DIR = Path("runs") / "bench"
+
+_T0 = time.perf_counter()
+
+
+def log(msg: str) -> None:
+    """A progress line on stderr, flushed, with seconds since the module was imported."""
+    print(f"[bench {time.perf_counter() - _T0:8.1f}s] {msg}", file=sys.stderr, flush=True)
+
+
+# ----------------------------------------------------------------------------------- timing
+
+
+@dataclasses.dataclass
+class Timing:
+    """Compile, warm-up and timed-call seconds of one jitted function."""
+
+    compile_s: float
+    warmup_s: float
+    times: list[float]
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.times)
+
+    def summary(self) -> dict[str, Any]:
+        med = self.median
+        return {"median": med, "min": min(self.times), "max": max(self.times),
+                "spread": (max(self.times) - min(self.times)) / med if med > 0 else 0.0,
+                "all": list(self.times)}
+
+    def rate(self, work: float) -> dict[str, float]:
+        """work / seconds: the median call and the range over calls (min/max)."""
+        return {"median": work / self.median, "min": work / max(self.times), "max": work / min(self.times)}
+
+
+def measure(fn: Callable, args: tuple, reps: int, carry: Callable[[Any], Any] | None, what: str,
+            ) -> tuple[Any, tuple, Timing, Any]:
+    """Compile `fn` (a `jax.jit` function) for `args`, warm it up with one call, then time `reps`.
+
+    With `carry` (output -> the next first argument), each call continues from the previous
+    call's output (the first argument being donated); with None every call gets the same `args`.
+    Returns (last output, args for a next call, timing, compiled function).
+    """
+    reps = max(int(reps), 2)
+    log(f"{what}: compiling")
+    t0 = time.perf_counter()
+    compiled = fn.lower(*args).compile()
+    compile_s = time.perf_counter() - t0
+    log(f"{what}: compiled in {compile_s:.1f} s; warm-up call")
+
+    def advance(a: tuple, out: Any) -> tuple:
+        return a if carry is None else (carry(out),) + tuple(a[1:])
+
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(compiled(*args))
+    warmup_s = time.perf_counter() - t0
+    args = advance(args, out)
+    times = []
+    for r in range(reps):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(compiled(*args))
+        times.append(time.perf_counter() - t0)
+        args = advance(args, out)
+    log(f"{what}: warm-up {warmup_s:.2f} s; {reps} timed calls, median {statistics.median(times):.3f} s")
+    return out, args, Timing(compile_s, warmup_s, times), compiled
+
+
+def _fresh(tree: Any) -> Any:
+    """A copy of every leaf in its own buffer, so the tree can be donated (XLA refuses to donate
+    one buffer twice, and jitted outputs may share buffers)."""
+    return jax.tree.map(lambda x: jnp.array(x, copy=True), tree)
+
+
+def _program_bytes(compiled: Any) -> dict[str, int] | None:
+    """XLA's memory analysis of a compiled program (None where the backend gives none)."""
+    try:
+        m = compiled.memory_analysis()
+    except Exception:  # noqa: BLE001 - optional backend feature
+        return None
+    if m is None:
+        return None
+    keys = ("argument_size_in_bytes", "output_size_in_bytes", "temp_size_in_bytes", "alias_size_in_bytes",
+            "generated_code_size_in_bytes")
+    out = {k: int(getattr(m, k)) for k in keys if hasattr(m, k)}
+    if {"argument_size_in_bytes", "output_size_in_bytes", "temp_size_in_bytes"} <= out.keys():
+        out["total_bytes"] = (out["argument_size_in_bytes"] + out["output_size_in_bytes"]
+                              + out["temp_size_in_bytes"] - out.get("alias_size_in_bytes", 0))
+    return out
+
+
+def device_memory(devices: Sequence[jax.Device] | None = None) -> dict[str, Any]:
+    """`memory_stats()` of device 0 (and the peak of each device used); nulls where unavailable."""
+    devices = list(devices or jax.local_devices()[:1])
+
+    def stats(d):
+        try:
+            return d.memory_stats() or {}
+        except Exception:  # noqa: BLE001 - not all backends implement it
+            return {}
+
+    s0 = stats(devices[0])
+    out = {k: s0.get(k) for k in ("peak_bytes_in_use", "bytes_in_use", "bytes_limit")}
+    if len(devices) > 1:
+        out["peak_bytes_in_use_per_device"] = [stats(d).get("peak_bytes_in_use") for d in devices]
+    return out
+
+
+# ----------------------------------------------------------------------------------- system info
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def warp_available() -> tuple[bool, str | None]:
+    """(MJX-Warp usable, why not). Imports `warp` and MJX's bundled mujoco_warp."""
+    try:
+        import warp  # noqa: F401
+    except Exception as err:  # noqa: BLE001 - ImportError or a CUDA/runtime failure
+        return False, f"warp is not installed or fails to import ({type(err).__name__}: {err}); pip install -e .[warp]"
+    try:
+        from mujoco.mjx import warp as mjxw
+        from mujoco.mjx.third_party import mujoco_warp  # noqa: F401
+    except Exception as err:  # noqa: BLE001
+        return False, f"mujoco.mjx cannot load mujoco_warp ({type(err).__name__}: {err})"
+    if not getattr(mjxw, "WARP_INSTALLED", False):
+        return False, "mujoco.mjx.warp.WARP_INSTALLED is False"
+    return True, None
+
+
+def system_info() -> dict[str, Any]:
+    """Device kind, backend and library versions (what the numbers were measured with)."""
+    import jaxlib
+    import mujoco
+
+    dev = jax.devices()[0]
+    ok, _ = warp_available()
+    return {
+        "device_kind": dev.device_kind,
+        "backend": jax.default_backend(),
+        "platform": dev.platform,
+        "num_local_devices": jax.local_device_count(),
+        "jax": jax.__version__,
+        "jaxlib": getattr(jaxlib, "__version__", _version("jaxlib")),
+        "mujoco": mujoco.__version__,
+        "mujoco_mjx": _version("mujoco-mjx"),
+        "warp": _version("warp-lang") if ok else None,
+        "python": platform.python_version(),
+        "host": platform.node(),
+        "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "env_vars": {k: os.environ[k] for k in ("XLA_FLAGS", "XLA_PYTHON_CLIENT_PREALLOCATE",
+                                                 "XLA_PYTHON_CLIENT_MEM_FRACTION", "JAX_PLATFORMS",
+                                                 "CUDA_VISIBLE_DEVICES") if k in os.environ},
+    }
+
+
+def physics_info(cfg: C.TrainConfig, impl: str | None = None) -> dict[str, Any]:
+    p = cfg.env.physics
+    return {"impl": impl or p.impl, "solver_iterations": p.solver_iterations, "ls_iterations": p.ls_iterations,
+            "substeps": p.substeps, "sim_dt": p.sim_dt, "ctrl_dt": p.ctrl_dt, "cone": p.cone}
+
+
+# ----------------------------------------------------------------------------------- env cache
+
+_ENVS: dict[Any, Any] = {}
+
+
+def make_env(cfg: C.TrainConfig):
+    """The `LocomotionEnv` of `cfg` (built once per (robot, env config) in this process)."""
+    from swaqjax.env import LocomotionEnv
+    from swaqjax.robots import get_robot
+
+    key = (cfg.robot, cfg.env)
+    if key not in _ENVS:
+        log(f"building the {cfg.robot} env (terrain {cfg.env.terrain.num_levels} x {cfg.env.terrain.num_cols} "
+            f"tiles of {cfg.env.terrain.tile_size} m at {cfg.env.terrain.resolution} m, MJX model)")
+        _ENVS[key] = LocomotionEnv(get_robot(cfg.robot), cfg.env)
+    return _ENVS[key]
+
+
+def _reset_batch(env, n: int, seed: int):
+    """N reset envs (robots standing on their spawn tiles), each leaf in its own buffer."""
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.key(seed), n))
+    return _fresh(jax.block_until_ready(state))
+
+
+# ----------------------------------------------------------------------------------- ceiling
+
+
+def _warp_data(mj_model, qpos: jax.Array, qvel: jax.Array, nconmax: int, njmax: int):
+    """Batched MJX-Warp data [N] at the given (qpos, qvel); `nconmax` contacts per env."""
+    n = qpos.shape[0]
+
+    def one(q, v):
+        d = mjx.make_data(mj_model, impl="warp", naconmax=n * nconmax, njmax=njmax)
+        return d.replace(qpos=q, qvel=v)
+
+    return _fresh(jax.jit(jax.vmap(one))(qpos, qvel))
+
+
+def _warp_defaults(mj_model, jax_data) -> tuple[int, int]:
+    """Per-env contact / constraint capacity for MJX-Warp: mujoco_warp's own heuristic, at least
+    what the JAX implementation allocates for the same model."""
+    ncon = int(jax_data._impl.contact.dist.shape[-1]) if hasattr(jax_data._impl, "contact") else 0
+    nefc = int(jax_data._impl.efc_force.shape[-1]) if hasattr(jax_data._impl, "efc_force") else 0
+    try:
+        from mujoco.mjx.third_party.mujoco_warp._src import io as mjwp_io
+
+        ncon = max(ncon, mjwp_io._default_nconmax(mj_model))
+        nefc = max(nefc, mjwp_io._default_njmax(mj_model))
+    except Exception:  # noqa: BLE001 - private helpers; the JAX sizes are a usable fallback
+        pass
+    return max(ncon, 1), max(nefc, 1)
+
+
+def bench_ceiling(cfg: C.TrainConfig, num_envs: int, steps: int, reps: int = 3, impl: str = "jax",
+                  seed: int = 0, warp_nconmax: int | None = None, warp_njmax: int | None = None) -> dict[str, Any]:
+    """Bare vmapped `mjx.step` x substeps with random PD targets: control steps/s, no env logic.
+
+    Same compiled MjModel and heightfield as `LocomotionEnv(cfg.env)`; initial data from
+    `jax.vmap(env.reset)`. One call = `steps` control steps of `num_envs` robots in one jitted
+    `lax.scan` (state donated). With impl="warp" the MjModel goes through
+    `mjx.put_model(m, impl="warp")` / `mjx.make_data(m, impl="warp")`; if warp is missing or the
+    run fails, the result has `error` set and no rates.
+    """
+    env = make_env(cfg)
+    em, sub = env.em, cfg.env.physics.substeps
+    n, k = int(num_envs), int(steps)
+    what = f"ceiling {cfg.robot} N={n} K={k} impl={impl}"
+    res: dict[str, Any] = {"phase": "ceiling", "impl": impl, "num_envs": n, "steps": k, "substeps": sub,
+                           "reps": max(reps, 2), "devices": 1, "robot": cfg.robot,
+                           "physics": physics_info(cfg, impl),
+                           "model": {"nq": int(em.mj_model.nq), "nv": int(em.mj_model.nv),
+                                     "ngeom": int(em.mj_model.ngeom), "nu": int(em.mj_model.nu),
+                                     "hfield_shape": [int(em.mj_model.hfield_nrow[0]),
+                                                      int(em.mj_model.hfield_ncol[0])]
+                                     if em.mj_model.nhfield else None}}
+    data = _reset_batch(env, n, seed).data
+    if impl == "jax":
+        model = em.mjx_model
+    elif impl == "warp":
+        ok, why = warp_available()
+        if not ok:
+            log(f"{what}: skipped: {why}")
+            return dict(res, error=why)
+        nconmax, njmax = _warp_defaults(em.mj_model, data)
+        nconmax, njmax = warp_nconmax or nconmax, warp_njmax or njmax
+        res["warp"] = {"nconmax_per_env": nconmax, "naconmax": n * nconmax, "njmax": njmax}
+        try:
+            model = mjx.put_model(em.mj_model, impl="warp")
+            data = _warp_data(em.mj_model, data.qpos, data.qvel, nconmax, njmax)
+        except Exception as err:  # noqa: BLE001 - report, don't crash the other phases
+            log(f"{what}: MJX-Warp setup failed: {type(err).__name__}: {err}")
+            return dict(res, error=f"MJX-Warp setup failed: {type(err).__name__}: {err}")
+    else:
+        raise ValueError(f"--impl {impl!r}: must be 'jax' or 'warp'")
+
+    q0 = jnp.asarray(em.default_pose)
+    kp, kd, effort = jnp.asarray(em.kp), jnp.asarray(em.kd), jnp.asarray(em.effort_limit)
+    qadr, dadr = jnp.asarray(em.qpos_adr), jnp.asarray(em.dof_adr)
+    vstep = jax.vmap(mjx.step, in_axes=(None, 0))
+
+    def control_step(c, _):
+        d, key = c
+        key, k_t = jax.random.split(key)
+        target = q0 + TARGET_NOISE * jax.random.normal(k_t, (n, q0.shape[0]))
+
+        def substep(d, _):
+            q, qd = d.qpos[:, qadr], d.qvel[:, dadr]
+            tau = jnp.clip(kp * (target - q) - kd * qd, -effort, effort)
+            return vstep(model, d.replace(ctrl=tau)), None
+
+        d, _ = jax.lax.scan(substep, d, None, length=sub)
+        return (d, key), None
+
+    def run(c):
+        return jax.lax.scan(control_step, c, None, length=k)[0]
+
+    carry = (data, jax.random.key(seed + 1))
+    try:
+        out, _, timing, _ = measure(jax.jit(run, donate_argnums=0), (carry,), reps, carry=lambda o: o, what=what)
+    except Exception as err:  # noqa: BLE001
+        if impl != "warp":
+            raise
+        log(f"{what}: MJX-Warp run failed: {type(err).__name__}: {err}")
+        return dict(res, error=f"MJX-Warp run failed: {type(err).__name__}: {err}")
+    finite = bool(jnp.all(jnp.isfinite(out[0].qpos)))
+    res.update(_step_rates(timing, n, k, sub, cfg.env.physics.ctrl_dt), finite_qpos=finite)
+    del out
+    return res
+
+
+def _step_rates(timing: Timing, n: int, k: int, sub: int, ctrl_dt: float) -> dict[str, Any]:
+    rate = timing.rate(n * k)
+    return {"compile_s": timing.compile_s, "warmup_s": timing.warmup_s, "seconds": timing.summary(),
+            "steps_per_s": rate, "physics_steps_per_s": rate["median"] * sub,
+            "realtime_factor": rate["median"] * ctrl_dt}
+
+
+# ----------------------------------------------------------------------------------- env
+
+
+def bench_env(cfg: C.TrainConfig, num_envs: int, steps: int, reps: int = 3, seed: int = 0) -> dict[str, Any]:
+    """The full `LocomotionEnv.step` vmapped over N envs with random N(0, 1) actions.
+
+    One call = `steps` control steps in one jitted `lax.scan` (state donated); everything the
+    env does per step (DR'd PD physics, pushes, contacts, rewards, observations, termination,
+    curriculum, auto-reset) is in the timed region.
+    """
+    env = make_env(cfg)
+    n, k = int(num_envs), int(steps)
+    what = f"env {cfg.robot} N={n} K={k}"
+    state = _reset_batch(env, n, seed)
+    vstep = jax.vmap(env.step)
+
+    def one(c, _):
+        s, key = c
+        key, k_a = jax.random.split(key)
+        return (vstep(s, jax.random.normal(k_a, (n, env.action_size))), key), None
+
+    def run(c):
+        c, _ = jax.lax.scan(one, c, None, length=k)
+        return c
+
+    out, _, timing, _ = measure(jax.jit(run, donate_argnums=0), ((state, jax.random.key(seed + 1)),), reps,
+                                carry=lambda o: o, what=what)
+    s = out[0]
+    res = {"phase": "env", "impl": cfg.env.physics.impl, "num_envs": n, "steps": k,
+           "substeps": cfg.env.physics.substeps, "reps": max(reps, 2), "devices": 1, "robot": cfg.robot,
+           "physics": physics_info(cfg)}
+    res.update(_step_rates(timing, n, k, cfg.env.physics.substeps, cfg.env.physics.ctrl_dt))
+    res["finite_qpos"] = bool(jnp.all(jnp.isfinite(s.data.qpos)))
+    res["mean_level"] = float(jnp.mean(s.info.level.astype(jnp.float32)))
+    del out, s
+    return res
+
+
+# ----------------------------------------------------------------------------------- train
+
+
+def _hm(seconds: float) -> dict[str, Any]:
+    h, m = divmod(seconds / 60.0, 60.0)
+    return {"seconds": seconds, "hours": seconds / 3600.0, "minutes": seconds / 60.0, "text": f"{int(h)}h{int(m):02d}m"}
+
+
+def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Sequence[jax.Device] | None = None,
+                split: bool = True) -> dict[str, Any]:
+    """Whole PPO iterations via `make_chunk_fn(tr, iterations)` on `init_state`, timed end to end.
+
+    `cfg.env.num_envs` is the total N (sharded over `devices`). One call = `iterations`
+    iterations in one jit (state donated), as `swaqjax.train` runs a chunk. With `split`, the
+    rollout (`rollout` + `bootstrap_value`) and the update (GAE, statistics, `update`, on the
+    batch that rollout produced) are also jitted and timed alone, from the same state.
+    """
+    from swaqjax.algo import update as U
+    from swaqjax.algo.gae import compute_gae, normalize
+    from swaqjax.algo.rollout import RolloutCarry, bootstrap_value, rollout
+    from swaqjax.train import build_trainer, init_state, make_chunk_fn, place
+
+    devices = list(devices if devices is not None else jax.local_devices()[:1])
+    n, t, it = cfg.env.num_envs, cfg.ppo.num_steps, int(iterations)
+    what = f"train {cfg.robot}/{cfg.method} N={n} T={t} iterations={it} devices={len(devices)}"
+    log(f"{what}: building the trainer")
+    tr = build_trainer(cfg, devices=devices)
+    ts = place(tr, init_state(tr, jax.random.key(cfg.seed)))
+    out, (ts,), timing, compiled = measure(make_chunk_fn(tr, it), (ts,), reps,
+                                             carry=lambda o: o[0], what=what)
+    metrics = jax.device_get(out[1])
+    del out
+    loss = np.asarray(metrics.get("loss/total", np.zeros(1)))
+    batch = cfg.batch_size
+    iteration_s = timing.median / it
+    paper = C.preset(cfg.robot, cfg.method, "paper")
+    rate = timing.rate(it * batch)
+    res: dict[str, Any] = {
+        "phase": "train", "impl": cfg.env.physics.impl, "num_envs": n, "num_steps": t, "batch": batch,
+        "iterations": it, "reps": max(reps, 2), "devices": len(devices), "robot": cfg.robot, "method": cfg.method,
+        "physics": physics_info(cfg),
+        "ppo": {"num_epochs": cfg.ppo.num_epochs, "num_minibatches": cfg.ppo.num_minibatches},
+        "compile_s": timing.compile_s, "warmup_s": timing.warmup_s, "seconds": timing.summary(),
+        "transitions_per_s": rate, "iteration_s": iteration_s,
+        "finite_loss": bool(np.all(np.isfinite(loss))),
+        "program_bytes": _program_bytes(compiled),
+    }
+    del compiled
+    per_s = rate["median"]
+    res["projected_6000"] = {
+        "iterations": paper.iterations, "batch": paper.batch_size,
+        "at_paper_batch": _hm(paper.iterations * paper.batch_size / per_s),
+        "at_this_batch": _hm(paper.iterations * iteration_s),
+        "note": "paper iterations x paper batch / measured transitions_per_s (at_paper_batch); "
+                "paper iterations x measured iteration_s (at_this_batch); host logging excluded",
+    }
+    if split:
+        def rollout_only(s):
+            _, k_roll, _ = jax.random.split(s.rng, 3)
+            start = RolloutCarry(s.env_state, s.actor_carry, s.critic_carry, s.is_first, k_roll)
+            end, traj, sums = rollout(tr.policy, s.params, jax.vmap(tr.env.step), start, t)
+            return end, traj, sums, bootstrap_value(tr.policy, s.params, end)
+
+        def update_only(s, traj, last_value):
+            _, _, k_upd = jax.random.split(s.rng, 3)
+            adv, returns = compute_gae(traj.reward, traj.value, traj.terminated, traj.truncated, last_value,
+                                       cfg.ppo.gamma, cfg.ppo.gae_lambda)
+            stats = s.target_stats.update(traj.target)
+            weight = stats.weights(cfg.ppo.target_norm_eps)[tr.recon_index]
+            b = U.Batch(traj, normalize(adv), returns, s.actor_carry, s.critic_carry)
+            with jax.default_matmul_precision(cfg.ppo.matmul_precision):
+                upd, loss_metrics, recon_err = U.update(
+                    U.UpdateCarry(s.params, s.opt_state, s.learning_rate, k_upd), b, tr.policy, tr.optimizer,
+                    jnp.asarray(tr.recon_index), weight, cfg.ppo)
+            return upd, loss_metrics, recon_err
+
+        r_out, _, r_time, _ = measure(jax.jit(rollout_only), (ts,), reps, carry=None, what=f"{what} [rollout]")
+        _, traj, _, last_value = r_out
+        del r_out
+        u_out, _, u_time, _ = measure(jax.jit(update_only), (ts, traj, last_value), reps, carry=None,
+                                      what=f"{what} [update alone]")
+        del u_out, traj, last_value
+        rollout_s = r_time.median
+        res["rollout"] = {"compile_s": r_time.compile_s, "seconds": r_time.summary(),
+                          "steps_per_s": r_time.rate(n * t)}
+        res["update_alone"] = {"compile_s": u_time.compile_s, "seconds": u_time.summary()}
+        res["rollout_s"] = rollout_s
+        res["update_s"] = iteration_s - rollout_s
+        res["update_alone_s"] = u_time.median
+        res["rollout_fraction"] = rollout_s / iteration_s
+        res["rollout_steps_per_s"] = n * t / rollout_s
+    res["memory"] = device_memory(devices)
+    res["peak_bytes_in_use"] = res["memory"]["peak_bytes_in_use"]
+    del ts, tr
+    gc.collect()
+    return res
+
+
+def bench_scaling(cfg: C.TrainConfig, ks: Sequence[int], mode: str, iterations: int, reps: int = 3,
+                  split: bool = False) -> dict[str, Any]:
+    """`bench_train` on the first K local devices for each K, in this process.
+
+    weak: N_K = cfg.env.num_envs x K (envs per device fixed); strong: N_K = cfg.env.num_envs.
+    efficiency_K = rate_K / ((K / K0) rate_K0), K0 = min(ks), rate = transitions/s.
+    """
+    if mode not in ("weak", "strong"):
+        raise ValueError(f"--scaling {mode!r}: must be weak or strong")
+    local = jax.local_devices()
+    ks = sorted(set(int(k) for k in ks))
+    if ks[-1] > len(local) or ks[0] < 1:
+        raise ValueError(f"--devices {ks}: this host has {len(local)} local devices")
+    runs = []
+    for k in ks:
+        n = cfg.env.num_envs * k if mode == "weak" else cfg.env.num_envs
+        sub = C.apply_overrides(cfg, [f"env.num_envs={n}"])
+        runs.append(bench_train(sub, iterations, reps, devices=local[:k], split=split))
+    k0, r0 = ks[0], runs[0]["transitions_per_s"]["median"]
+    for k, r in zip(ks, runs):
+        r["scaling"] = {"mode": mode, "k": k, "efficiency": r["transitions_per_s"]["median"] / (k / k0 * r0),
+                        "speedup": r["transitions_per_s"]["median"] / r0}
+    return {"mode": mode, "devices": ks, "baseline_devices": k0,
+            "formula": "efficiency_K = rate_K / ((K / K0) * rate_K0), rate = transitions/s, K0 = smallest K; "
+                       "weak: N = num_envs * K, strong: N = num_envs",
+            "runs": runs}
+
+
+# ----------------------------------------------------------------------------------- tables
+
+
+def _fmt(x: Any, digits: int = 0) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, str):
+        return x
+    return f"{x:,.{digits}f}"
+
+
+def format_table(results: Sequence[dict[str, Any]]) -> str:
+    """One row per result: phase, N, K, rate (median [min-max]), compile s."""
+    lines = [f"{'phase':<14}{'N':>7}{'K':>6}{'rate /s (median)':>20}{'min-max':>24}{'compile s':>11}  notes"]
+    for r in results:
+        name = r["phase"] + (f"[{r['impl']}]" if r["phase"] == "ceiling" else "")
+        k = r.get("steps", r.get("iterations"))
+        if "error" in r:
+            lines.append(f"{name:<14}{r['num_envs']:>7}{k:>6}{'-':>20}{'-':>24}{'-':>11}  {r['error']}")
+            continue
+        rate = r["steps_per_s"] if "steps_per_s" in r else r["transitions_per_s"]
+        rng = f"{_fmt(rate['min'])}-{_fmt(rate['max'])}"
+        notes = []
+        if r["phase"] == "train":
+            notes.append(f"{r['devices']} dev, {r['iteration_s']:.3f} s/it")
+            if "rollout_s" in r:
+                notes.append(f"rollout {r['rollout_s']:.3f} s ({100 * r['rollout_fraction']:.0f}%), "
+                             f"update {r['update_s']:.3f} s (alone {r['update_alone_s']:.3f})")
+            notes.append(f"6000 it @ paper batch {r['projected_6000']['at_paper_batch']['text']}")
+            if r.get("peak_bytes_in_use"):
+                notes.append(f"peak {r['peak_bytes_in_use'] / 2**30:.2f} GiB")
+            if "scaling" in r:
+                notes.append(f"{r['scaling']['mode']} eff {r['scaling']['efficiency']:.2f}")
+        else:
+            notes.append(f"spread {100 * r['seconds']['spread']:.0f}%")
+        lines.append(f"{name:<14}{r['num_envs']:>7}{k:>6}{_fmt(rate['median']):>20}{rng:>24}"
+                     f"{r['compile_s']:>11.1f}  {'; '.join(notes)}")
+    return "\n".join(lines)
+
+
+def summary_table(results: Sequence[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
+    """`all`: per N the ceiling, env and train rates and their ratios (same process, same device)."""
+    rows = []
+    for n in sorted({r["num_envs"] for r in results}):
+        by = {}
+        for r in results:
+            if r["num_envs"] == n and "error" not in r:
+                by.setdefault(r["phase"] if r["phase"] != "ceiling" else f"ceiling_{r['impl']}", r)
+        ceil, env, train = by.get("ceiling_jax"), by.get("env"), by.get("train")
+        row = {"num_envs": n,
+               "ceiling_steps_per_s": ceil and ceil["steps_per_s"]["median"],
+               "ceiling_warp_steps_per_s": by.get("ceiling_warp") and by["ceiling_warp"]["steps_per_s"]["median"],
+               "env_steps_per_s": env and env["steps_per_s"]["median"],
+               "train_transitions_per_s": train and train["transitions_per_s"]["median"],
+               "rollout_steps_per_s": train and train.get("rollout_steps_per_s"),
+               "projected_6000": train and train["projected_6000"]["at_paper_batch"]["text"]}
+        row["env_over_ceiling"] = (row["env_steps_per_s"] / row["ceiling_steps_per_s"]
+                                   if row["env_steps_per_s"] and row["ceiling_steps_per_s"] else None)
+        row["train_over_env"] = (row["train_transitions_per_s"] / row["env_steps_per_s"]
+                                 if row["train_transitions_per_s"] and row["env_steps_per_s"] else None)
+        row["rollout_over_env"] = (row["rollout_steps_per_s"] / row["env_steps_per_s"]
+                                   if row["rollout_steps_per_s"] and row["env_steps_per_s"] else None)
+        rows.append(row)
+    head = (f"{'N':>7}{'ceiling/s':>14}{'warp/s':>12}{'env/s':>14}{'env/ceil':>10}{'train/s':>14}"
+            f"{'train/env':>11}{'rollout/env':>13}{'6000 it':>11}")
+    lines = [head]
+    for r in rows:
+        lines.append(f"{r['num_envs']:>7}{_fmt(r['ceiling_steps_per_s']):>14}{_fmt(r['ceiling_warp_steps_per_s']):>12}"
+                     f"{_fmt(r['env_steps_per_s']):>14}{_fmt(r['env_over_ceiling'], 3):>10}"
+                     f"{_fmt(r['train_transitions_per_s']):>14}{_fmt(r['train_over_env'], 3):>11}"
+                     f"{_fmt(r['rollout_over_env'], 3):>13}{_fmt(r['projected_6000']):>11}")
+    return "\n".join(lines), rows
+
+
+# ----------------------------------------------------------------------------------- CLI
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m swaqjax.bench", description=__doc__.split("\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="Each number is described in the module docstring (python -c "
+                                       "'import swaqjax.bench as b; print(b.__doc__)').")
+    p.add_argument("command", choices=COMMANDS)
+    p.add_argument("--robot", default="go1")
+    p.add_argument("--method", default="swaq")
+    p.add_argument("--preset", default="paper", help="config preset (paper|smoke); ceiling/env use its env config")
+    p.add_argument("--num-envs", type=int, nargs="+", metavar="N",
+                   help=f"env counts (default {PAPER_NUM_ENVS}; `all` always adds {PAPER_NUM_ENVS}); for "
+                        "--scaling weak the per-device count")
+    p.add_argument("--steps", type=int, help="ceiling/env: control steps K per timed call (default 100 on GPU)")
+    p.add_argument("--iterations", type=int, help="train: PPO iterations per timed call (default 5)")
+    p.add_argument("--reps", type=int, default=3, help="timed calls after the warm-up (>= 2; median reported)")
+    p.add_argument("--devices", type=int, nargs="+", metavar="K",
+                   help="train: use the first K local devices (several K: a scaling sweep)")
+    p.add_argument("--scaling", choices=("weak", "strong"), help="with several --devices (default weak)")
+    p.add_argument("--impl", nargs="+", default=["jax"], choices=("jax", "warp"),
+                   help="ceiling: MJX implementation(s) (env/train always use the env's jax)")
+    p.add_argument("--warp-nconmax", type=int, help="MJX-Warp contacts per env (default: mujoco_warp heuristic)")
+    p.add_argument("--warp-njmax", type=int, help="MJX-Warp constraints per env (default: mujoco_warp heuristic)")
+    p.add_argument("--no-split", action="store_true", help="train: skip the rollout/update split")
+    p.add_argument("--no-cpu-cap", action="store_true", help="run the sizes given even on a CPU backend")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE", help="config overrides by dotted path")
+    p.add_argument("--json", help="output path (default runs/bench/<command>_<robot>_<timestamp>.json)")
+    return p.parse_args(argv)
+
+
+def resolve_sizes(args: argparse.Namespace) -> tuple[list[int], int, int, list[str]]:
+    """(env counts, steps, iterations, notes): defaults, `all`'s N=4096, and the CPU caps."""
+    notes = []
+    cpu = jax.default_backend() == "cpu" and not args.no_cpu_cap
+    given = list(args.num_envs or [])
+    ns = sorted(set(given + [PAPER_NUM_ENVS])) if args.command == "all" else (given or [PAPER_NUM_ENVS])
+    steps = args.steps if args.steps is not None else GPU_DEFAULTS["steps"]
+    iters = args.iterations if args.iterations is not None else GPU_DEFAULTS["iterations"]
+    if cpu:
+        capped = sorted(set(min(n, CPU_CAPS["num_envs"]) for n in ns))
+        if capped != ns:
+            notes.append(f"CPU backend: num_envs {ns} capped to {capped} (--no-cpu-cap to run them)")
+        ns = capped
+        if steps > CPU_CAPS["steps"]:
+            notes.append(f"CPU backend: steps {steps} capped to {CPU_CAPS['steps']}")
+            steps = CPU_CAPS["steps"]
+        if iters > CPU_CAPS["iterations"]:
+            notes.append(f"CPU backend: iterations {iters} capped to {CPU_CAPS['iterations']}")
+            iters = CPU_CAPS["iterations"]
+    if min(ns) < 1 or steps < 1 or iters < 1:
+        raise ValueError("--num-envs, --steps and --iterations must be positive")
+    return ns, steps, iters, notes
+
+
+def base_config(args: argparse.Namespace, num_envs: int | None = None) -> C.TrainConfig:
+    cfg = C.preset(args.robot, args.method, args.preset)
+    overrides = [f"seed={args.seed}"] + list(args.set)
+    if num_envs is not None:
+        overrides.append(f"env.num_envs={num_envs}")
+    return C.validate(C.apply_overrides(cfg, overrides))
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Run the command of `args`; returns the report (what goes into the JSON)."""
+    ns, steps, iters, notes = resolve_sizes(args)
+    for note in notes:
+        log(note)
+    cfg0 = base_config(args)
+    report: dict[str, Any] = {
+        "command": args.command, "robot": args.robot, "method": args.method, "preset": args.preset,
+        "system": system_info(), "physics": physics_info(cfg0), "impl": list(args.impl),
+        "overrides": list(args.set), "seed": args.seed, "num_envs": ns, "steps": steps, "iterations": iters,
+        "reps": max(args.reps, 2), "notes": notes, "results": [],
+    }
+    log(f"{args.command}: {args.robot}/{args.method} preset={args.preset} on {report['system']['device_kind']} "
+        f"({report['system']['backend']}), N={ns}, K={steps}, iterations={iters}")
+    results = report["results"]
+    ks = args.devices or [1]
+    for n in ns:
+        cfg = base_config(args, n)
+        if args.command in ("ceiling", "all"):
+            for impl in args.impl:
+                results.append(bench_ceiling(cfg, n, steps, args.reps, impl, args.seed, args.warp_nconmax,
+                                             args.warp_njmax))
+        if args.command in ("env", "all"):
+            results.append(bench_env(cfg, n, steps, args.reps, args.seed))
+        if args.command in ("train", "all"):
+            if len(ks) > 1 or args.scaling:
+                sc = bench_scaling(cfg, ks, args.scaling or "weak", iters, args.reps, split=not args.no_split)
+                results.extend(sc.pop("runs"))
+                report.setdefault("scaling", []).append(dict(sc, num_envs=n))
+            else:
+                local = jax.local_devices()
+                if ks[0] > len(local):
+                    raise ValueError(f"--devices {ks[0]}: this host has {len(local)} local devices")
+                results.append(bench_train(cfg, iters, args.reps, devices=local[:ks[0]], split=not args.no_split))
+    report["table"] = format_table(results)
+    if args.command == "all":
+        report["summary_table"], report["summary"] = summary_table(results)
+    return report
+
+
+def default_json_path(command: str, robot: str) -> Path:
+    return BENCH_DIR / f"{command}_{robot}_{time.strftime('%Y%m%d-%H%M%S')}.json"
+
+
+def write_json(report: dict[str, Any], path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        report = run(args)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"\n{args.command} {args.robot}/{args.method} on {report['system']['device_kind']} "
+          f"({report['system']['backend']}), jax {report['system']['jax']}, mjx {report['system']['mujoco_mjx']}, "
+          f"solver {report['physics']['solver_iterations']}/{report['physics']['ls_iterations']} iterations")
+    for note in report["notes"]:
+        print(f"note: {note}")
+    print(report["table"])
+    if "summary_table" in report:
+        print("\n" + report["summary_table"])
+    path = write_json(report, args.json or default_json_path(args.command, args.robot))
+    print(f"\nwrote {path}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,772 @@
+"""Evaluation of a trained run: `python -m swaqjax.eval --run DIR [--checkpoint N] ...`.
+
+What it measures: the DEPLOYED policy only -- the actor's `policy` method run on
+`deployed_params(params)` (no decoder params exist in what is evaluated), deterministic actions
+(the Gaussian mean) -- under a fixed forward command (v_x = `--command`, v_y = 0, yaw rate 0),
+on every terrain type of the run's curriculum grid at the chosen difficulty levels.
+
+One env per (terrain type, level, episode), spawned with `env.reset_on(key, level, col)` at
+the centre of the tile (level, first column of that type); all of them are rolled out in
+parallel in ONE jitted `jax.lax.scan` of `max_seconds / ctrl_dt` control steps. Only each
+env's FIRST episode counts: its statistics freeze once it ends (the env auto-resets; what
+follows is ignored). Per episode:
+
+  success   the base got farther than tile_size / 2 (xy) from its spawn point before any
+            termination (i.e. it walked off its tile's platform onto the next tile);
+  fall      it terminated (tilt, base too low, NaN) before succeeding;
+  vx error  mean over the episode's steps of |v_x - command| (base frame), from the env's
+            `tracking/vx_error` metric (measured after each physics step, before any reset);
+  distance  the largest xy distance from the spawn point reached during the episode;
+  time      how long the episode lasted (max_seconds if it did not end).
+
+Rates and means are over the episodes of a (type, level) tile, each episode weighted equally.
+Observation noise and domain randomisation (with pushes) are those of training unless
+`--no-randomization` (which disables randomisation and pushes; noise stays as trained).
+
+Outputs (in `--out`, default the run dir): `eval.json` (schema below), `eval_success.png`
+(success rate per type x level); the training curves (`plots.plot_training_curves`:
+curves.png, losses.png, rewards.png) go into the run dir. `--video out.mp4` renders one
+episode with `mujoco.Renderer` (PNG frames when no video writer is installed).
+
+eval.json (schema "swaqjax.eval/1"):
+    run_dir, checkpoint, robot, method, device
+    settings: levels, episodes_per_tile, command [vx, vy, yaw], max_seconds, steps, ctrl_dt,
+              randomization, noise_level, seed, tile_size, success_distance, num_envs
+    deployed_policy: actor, method ("policy"), deterministic, params, decoder_params_removed,
+              decoder_leaves_in_evaluated_params (0), matches_complexity
+    results: {type: {level (str): {success_rate, fall_rate, vx_error, distance, time_s,
+              episodes, col}} | null if the grid has no column of that type}
+    summary: {"per_type": {type: same stats averaged over the levels}, "overall": {...}}
+    training: iterations_trained, last_iteration, peak_mean_level, vx_error_last100,
+              final_return, final_return_iteration, peak_return (null: no metrics.jsonl)
+    complexity: swaqjax.complexity.network_complexity for the run's robot/method/network
+    plots: [paths], video: null | {path, frames, fps, tile} | {error}, timing: {...}
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+import sys
+
+
+def _choose_gl_backend() -> None:
+    """Pick MuJoCo's OpenGL backend before `mujoco` is first imported (it reads MUJOCO_GL then).
+
+    With a GPU (`jax.default_backend() == "gpu"`) use EGL; on a Linux box without a display
+    EGL is also the only backend that can work (GLFW needs a window), so use it there too when
+    libEGL is installed. A MUJOCO_GL already set, or mujoco already imported, is left alone.
+    """
+    if "MUJOCO_GL" in os.environ or "mujoco" in sys.modules:
+        return
+    try:
+        import jax
+
+        gpu = jax.default_backend() == "gpu"
+    except Exception:  # no backend at all: the eval itself will say so
+        gpu = False
+    headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if gpu or (headless and ctypes.util.find_library("EGL")):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+_choose_gl_backend()
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any, Callable, NamedTuple, Sequence  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from swaqjax import config as C  # noqa: E402
+from swaqjax import metrics as M  # noqa: E402
+from swaqjax.algo.rollout import actor_input  # noqa: E402
+from swaqjax.checkpoint import CONFIG_FILE, Checkpointer, CheckpointError, read_config  # noqa: E402
+from swaqjax.complexity import network_complexity, param_count  # noqa: E402
+from swaqjax.env import LocomotionEnv  # noqa: E402
+from swaqjax.networks.swaq import deployed_params, is_decoder_name  # noqa: E402
+
+SCHEMA = "swaqjax.eval/1"
+TERRAIN_TYPES = C.TERRAIN_TYPES
+DEFAULT_EPISODES = 16
+DEFAULT_COMMAND = 0.5  # [m/s]
+DEFAULT_MAX_SECONDS = 20.0
+DEFAULT_NUM_LEVELS = 4  # default --levels: this many levels spread over the grid (0, 3, 6, 9 of 10)
+VIDEO_SIZE = (640, 480)  # width, height
+VIDEO_FPS = 50
+STAT_KEYS = ("success_rate", "fall_rate", "vx_error", "distance", "time_s")
+
+
+# ----------------------------------------------------------------------------------- setup
+
+
+def eval_env_config(env_cfg: C.EnvConfig, command: float, max_seconds: float, randomization: bool = True) -> C.EnvConfig:
+    """The training env config with a fixed forward command (v_x = command, v_y = yaw = 0).
+
+    `zero_below` is set to 0 so a small command is not zeroed; the time limit is stretched to
+    `max_seconds` if that is longer, so the first episode is not truncated early. Noise and
+    domain randomisation are kept; `randomization=False` disables randomisation and pushes.
+    """
+    v = float(command)
+    commands = dataclasses.replace(env_cfg.commands, lin_vel_x=(v, v), lin_vel_y=(0.0, 0.0),
+                                   ang_vel_yaw=(0.0, 0.0), zero_below=0.0)
+    physics = dataclasses.replace(env_cfg.physics,
+                                  episode_length_s=max(env_cfg.physics.episode_length_s, float(max_seconds)))
+    rand = env_cfg.randomization if randomization else dataclasses.replace(env_cfg.randomization, enabled=False)
+    return dataclasses.replace(env_cfg, commands=commands, physics=physics, randomization=rand)
+
+
+def resolve_levels(levels: Any, num_levels: int) -> list[int]:
+    """`None` (default: DEFAULT_NUM_LEVELS spread from 0 to the top), "all", "0,3,6" or ints."""
+    if levels is None:
+        k = min(DEFAULT_NUM_LEVELS, num_levels)
+        return sorted({int(round(x)) for x in np.linspace(0, num_levels - 1, k)})
+    if isinstance(levels, str):
+        text = levels.strip().lower()
+        if text == "all":
+            return list(range(num_levels))
+        try:
+            levels = [int(p) for p in text.split(",") if p.strip()]
+        except ValueError:
+            raise ValueError(f"--levels {levels!r}: give comma-separated integers (e.g. 0,3,6,9) or 'all'") from None
+    out = sorted({int(x) for x in levels})
+    if not out:
+        raise ValueError("no levels to evaluate: give at least one (e.g. --levels 0) or 'all'")
+    bad = [x for x in out if not 0 <= x < num_levels]
+    if bad:
+        raise ValueError(f"level(s) {bad} do not exist: this run's terrain has levels 0..{num_levels - 1} "
+                         f"(env.terrain.num_levels = {num_levels}); pass --levels within that range or 'all'")
+    return out
+
+
+def type_columns(col_types: np.ndarray) -> dict[str, int | None]:
+    """Terrain type -> its first column in the grid (None: the grid has no column of that type)."""
+    out: dict[str, int | None] = {}
+    for i, name in enumerate(TERRAIN_TYPES):
+        cols = np.flatnonzero(np.asarray(col_types) == i)
+        out[name] = int(cols[0]) if cols.size else None
+    return out
+
+
+def _find_checkpoint(run_dir: Path, cfg: C.TrainConfig, checkpoint: int | None) -> int:
+    """The iteration to evaluate, checked before anything expensive is built."""
+    with Checkpointer(run_dir, keep=max(cfg.keep_checkpoints, 1)) as ckpt:
+        steps = ckpt.all_iterations()
+        if not steps:
+            raise CheckpointError(
+                f"no checkpoint in {ckpt.directory}: the run has not saved one yet (a checkpoint is written every "
+                f"checkpoint_every = {cfg.checkpoint_every} iterations and at the end); train it first "
+                f"(python -m swaqjax.train --resume --run {run_dir}) or pass another --run")
+        if checkpoint is None:
+            return steps[-1]
+        if int(checkpoint) not in steps:
+            raise CheckpointError(
+                f"no checkpoint for iteration {checkpoint} in {ckpt.directory}; available: "
+                f"{', '.join(map(str, steps))} (pass one of them to --checkpoint, or leave it out for the latest)")
+        return int(checkpoint)
+
+
+def load_run(run_dir: Path) -> C.TrainConfig:
+    """The run's TrainConfig from `run_dir/config.json`; clear errors for a wrong directory."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"run directory {run_dir} does not exist: pass --run DIR of a training run "
+                                f"(runs/<name>, as printed by python -m swaqjax.train)")
+    data = read_config(run_dir)
+    try:
+        return C.validate(C.from_dict(C.TrainConfig, data))
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"run config {run_dir / CONFIG_FILE} does not describe a valid swaqjax run ({e}); "
+                              f"it was written by another swaqjax version or edited by hand") from None
+
+
+class _Prepared(NamedTuple):
+    tr: Any  # swaqjax.train.Trainer (training env: restore target)
+    env: LocomotionEnv  # eval env (fixed command)
+    run: Callable  # jitted rollout
+
+
+_CACHE: dict[tuple, _Prepared] = {}
+
+
+def _prepare(cfg: C.TrainConfig, command: float, max_seconds: float, randomization: bool) -> _Prepared:
+    """Trainer, eval env and the jitted rollout; the last one is kept, so evaluating several
+    checkpoints of one run (or the same one twice) in one process compiles once."""
+    from swaqjax.train import build_trainer
+
+    device = jax.local_devices()[0]
+    key = (json.dumps(C.to_dict(cfg), sort_keys=True), float(command), float(max_seconds), bool(randomization),
+           str(device))
+    if key in _CACHE:
+        return _CACHE[key]
+    tr = build_trainer(cfg, devices=[device])
+    env = LocomotionEnv(tr.env.robot, eval_env_config(cfg.env, command, max_seconds, randomization),
+                        grid=tr.env.grid)
+    steps = max(int(round(max_seconds / env.dt)), 1)
+    run = jax.jit(_make_rollout(env, tr.policy.actor, tr.policy.method, steps))
+    _CACHE.clear()
+    _CACHE[key] = _Prepared(tr, env, run)
+    return _CACHE[key]
+
+
+def restore_params(tr: Any, run_dir: Path, iteration: int) -> dict:
+    """`params` ({"actor", "critic"}) of checkpoint `iteration`, restored as train.py resumes."""
+    from swaqjax.train import _with_shardings, checkpoint_view, init_state, shardings
+
+    cfg = tr.cfg
+    target = jax.eval_shape(lambda: checkpoint_view(init_state(tr, jax.random.key(cfg.seed))))
+    with Checkpointer(run_dir, keep=max(cfg.keep_checkpoints, 1)) as ckpt:
+        state = ckpt.restore(_with_shardings(target, shardings(tr, target)), iteration=iteration)
+    return state.params
+
+
+# ----------------------------------------------------------------------------------- rollout
+
+
+class _Stats(NamedTuple):
+    alive: jax.Array  # [N] bool: the first episode is still running
+    success: jax.Array  # [N] bool
+    fell: jax.Array  # [N] bool
+    steps: jax.Array  # [N] int32 control steps of the first episode
+    vx_error: jax.Array  # [N] sum of |v_x - command| over them
+    distance: jax.Array  # [N] max xy distance from the spawn point
+
+
+def _make_rollout(env: LocomotionEnv, actor: Any, method: Any, num_steps: int) -> Callable:
+    """`run(actor_params, keys [N], levels [N], cols [N], video_index) -> (stats, frames, alive)`.
+
+    Deployed path only: `actor.apply(..., method="policy")` with the mean action. `frames`
+    [T+1, nq] is the qpos of env `video_index` at reset and after every step (the state an
+    auto-reset leaves on the step its episode ends), `alive` [T+1] whether its first episode
+    is still running then.
+    """
+    half_tile = env.grid.tile_size / 2
+    step_env = jax.vmap(env.step)
+
+    def run(actor_params, keys, levels, cols, video_index):
+        state = jax.vmap(env.reset_on)(keys, levels, cols)
+        n = keys.shape[0]
+        origin = state.info.origin[:, :2]
+        zeros = jnp.zeros((n,), jnp.float32)
+        stats = _Stats(jnp.ones((n,), bool), jnp.zeros((n,), bool), jnp.zeros((n,), bool),
+                       jnp.zeros((n,), jnp.int32), zeros, zeros)
+
+        def one_step(carry, _):
+            state, a_carry, first, st = carry
+            obs = actor_input(state.obs, method)[None]
+            a_carry, out = actor.apply(actor_params, a_carry, obs, first[None], method="policy")
+            nxt = step_env(state, out.mean[0])
+            done = nxt.terminated | nxt.truncated
+            # qpos after a step is the physics result unless the env was just reset (done)
+            dist = jnp.linalg.norm(nxt.data.qpos[:, :2] - origin, axis=-1)
+            moving = st.alive & ~done
+            success = st.success | (moving & (dist > half_tile))
+            new = _Stats(
+                alive=st.alive & ~done,
+                success=success,
+                fell=st.fell | (st.alive & nxt.terminated & ~st.success),
+                steps=st.steps + st.alive.astype(jnp.int32),
+                vx_error=st.vx_error + jnp.where(st.alive, nxt.metrics["tracking/vx_error"], 0.0),
+                distance=jnp.where(moving, jnp.maximum(st.distance, dist), st.distance),
+            )
+            return (nxt, a_carry, done, new), (nxt.data.qpos[video_index], new.alive[video_index])
+
+        init = (state, actor.initialize_carry(n), jnp.ones((n,), bool), stats)
+        (_, _, _, stats), (frames, alive) = jax.lax.scan(one_step, init, None, length=num_steps)
+        frames = jnp.concatenate([state.data.qpos[video_index][None], frames])
+        alive = jnp.concatenate([jnp.ones((1,), bool), alive])
+        return stats, frames, alive
+
+    return run
+
+
+def _episode_keys(seed: int, type_idx: np.ndarray, levels: np.ndarray, episodes: np.ndarray) -> jax.Array:
+    """One key per env from (type, level, episode): an env's randomness does not depend on
+    which other tiles are evaluated alongside it."""
+    base = jax.random.key(seed)
+
+    def one(t, l, e):
+        return jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(base, t), l), e)
+
+    return jax.vmap(one)(jnp.asarray(type_idx), jnp.asarray(levels), jnp.asarray(episodes))
+
+
+# ----------------------------------------------------------------------------------- summaries
+
+
+def _tile_stats(st: dict[str, np.ndarray], idx: np.ndarray, dt: float) -> dict[str, Any]:
+    steps = np.maximum(st["steps"][idx], 1)
+    return {
+        "success_rate": float(np.mean(st["success"][idx])),
+        "fall_rate": float(np.mean(st["fell"][idx])),
+        "vx_error": float(np.mean(st["vx_error"][idx] / steps)),
+        "distance": float(np.mean(st["distance"][idx])),
+        "time_s": float(np.mean(st["steps"][idx]) * dt),
+        "episodes": int(idx.size),
+    }
+
+
+def _average(stats: Sequence[dict]) -> dict[str, Any] | None:
+    if not stats:
+        return None
+    out = {k: float(np.mean([s[k] for s in stats])) for k in STAT_KEYS}
+    out["episodes"] = int(sum(s["episodes"] for s in stats))
+    return out
+
+
+def _finite(values: Sequence[Any]) -> np.ndarray:
+    arr = np.array([v if isinstance(v, (int, float)) and v is not None else np.nan for v in values], float)
+    return arr
+
+
+def training_summary(metrics_path: Path) -> dict[str, Any] | None:
+    """Headline numbers of `metrics.jsonl` (None if there is no such file or it is empty)."""
+    try:
+        rows = M.read_metrics(metrics_path)
+    except FileNotFoundError:
+        return None
+    if not rows:
+        return None
+    rows = sorted(rows, key=lambda r: r[M.ITERATION])
+    it = np.array([r[M.ITERATION] for r in rows])
+
+    def series(key):
+        return _finite([r.get(key) for r in rows])
+
+    def peak(key):
+        y = series(key)
+        return float(np.nanmax(y)) if np.isfinite(y).any() else None
+
+    ret, vx = series(M.EPISODE_RETURN), series(M.TRACKING_VX_ERROR)[-100:]
+    ok = np.flatnonzero(np.isfinite(ret))
+    return {
+        "iterations_trained": int(it[-1]) + 1,
+        "last_iteration": int(it[-1]),
+        "rows": len(rows),
+        "peak_mean_level": peak(M.TERRAIN_MEAN_LEVEL),
+        "vx_error_last100": float(np.nanmean(vx)) if np.isfinite(vx).any() else None,
+        "final_return": float(ret[ok[-1]]) if ok.size else None,
+        "final_return_iteration": int(it[ok[-1]]) if ok.size else None,
+        "peak_return": peak(M.EPISODE_RETURN),
+    }
+
+
+# ----------------------------------------------------------------------------------- evaluate
+
+
+def evaluate(
+    run_dir: Path | str,
+    checkpoint: int | None = None,
+    levels: Any = None,
+    episodes_per_tile: int = DEFAULT_EPISODES,
+    command: float = DEFAULT_COMMAND,
+    max_seconds: float = DEFAULT_MAX_SECONDS,
+    randomization: bool = True,
+    seed: int = 0,
+    video: Path | str | None = None,
+    video_tile: str | None = None,
+    plots: bool = True,
+    out_dir: Path | str | None = None,
+    write: bool = True,
+    log: Callable[[str], Any] = lambda s: None,
+) -> dict:
+    """Evaluate checkpoint `checkpoint` (latest if None) of `run_dir`; return the eval.json dict.
+
+    `levels`: None (DEFAULT_NUM_LEVELS spread over the grid), "all", "0,3" or a list of ints.
+    With `write`, writes `eval.json` and (with `plots`) `eval_success.png` into `out_dir`
+    (default `run_dir`) and the training curves into `run_dir`. `video`: path of an mp4 of one
+    episode (`video_tile` "TYPE:LEVEL", default stairs_up at the middle evaluated level).
+    Raises FileNotFoundError (no run dir), CheckpointError (no config / no checkpoint / no such
+    iteration / corrupt checkpoint), ValueError (bad levels, episodes, video tile).
+    """
+    t_start = time.perf_counter()
+    run_dir = Path(run_dir)
+    out_dir = Path(out_dir) if out_dir is not None else run_dir
+    if int(episodes_per_tile) < 1:
+        raise ValueError(f"episodes_per_tile = {episodes_per_tile}: must be at least 1")
+    if not float(max_seconds) > 0:
+        raise ValueError(f"max_seconds = {max_seconds}: must be > 0")
+    cfg = load_run(run_dir)
+    iteration = _find_checkpoint(run_dir, cfg, checkpoint)
+    level_list = resolve_levels(levels, cfg.env.terrain.num_levels)
+    vtile = _parse_video_tile(video_tile, level_list, cfg.env.terrain.num_levels) if video is not None else None
+
+    prep = _prepare(cfg, command, max_seconds, randomization)
+    tr, env = prep.tr, prep.env
+    t_built = time.perf_counter()
+    params = restore_params(tr, run_dir, iteration)
+    actor_vars = deployed_params(params["actor"])
+    inner = actor_vars.get("params", actor_vars)
+    leaked = sorted(k for k in inner if is_decoder_name(k))
+    if leaked:  # deployed_params must have dropped them; fail loudly rather than evaluate a training net
+        raise RuntimeError(f"decoder params {leaked} survived deployed_params: refusing to evaluate them")
+    t_restored = time.perf_counter()
+
+    # one env per (type, level, episode), on the first column of each type
+    cols = type_columns(env.grid.col_types)
+    present = [t for t in TERRAIN_TYPES if cols[t] is not None]
+    rows = [(TERRAIN_TYPES.index(t), cols[t], lvl, e)
+            for t in present for lvl in level_list for e in range(int(episodes_per_tile))]
+    video_index = 0
+    if vtile is not None:
+        vt, vl = vtile
+        if cols[vt] is None:
+            raise ValueError(f"--video-tile {vt}:{vl}: this run's grid has no {vt} column")
+        match = [i for i, r in enumerate(rows) if r[0] == TERRAIN_TYPES.index(vt) and r[2] == vl and r[3] == 0]
+        if match:
+            video_index = match[0]
+        else:  # a tile outside the evaluated ones: one extra env, left out of the statistics
+            rows.append((TERRAIN_TYPES.index(vt), cols[vt], vl, 0))
+            video_index = len(rows) - 1
+    type_idx, col_arr, lvl_arr, ep_arr = (np.array(x, np.int32) for x in zip(*rows))
+    keys = _episode_keys(seed, type_idx, lvl_arr, ep_arr)
+    steps = max(int(round(max_seconds / env.dt)), 1)
+    log(f"evaluating {run_dir} checkpoint {iteration}: {len(present)} terrain types x levels {level_list} x "
+        f"{episodes_per_tile} episodes = {len(rows)} envs, {steps} steps ({steps * env.dt:g} s), "
+        f"command v_x = {command:g} m/s, randomization {'on' if randomization else 'off'}")
+
+    stats, frames, alive = prep.run(actor_vars, keys, jnp.asarray(lvl_arr), jnp.asarray(col_arr),
+                                    jnp.asarray(video_index, jnp.int32))
+    stats = {k: np.asarray(v) for k, v in jax.device_get(stats)._asdict().items()}
+    t_rolled = time.perf_counter()
+
+    results: dict[str, Any] = {}
+    per_type: dict[str, Any] = {}
+    n_stat = len(present) * len(level_list) * int(episodes_per_tile)  # an extra video env comes after these
+    for t in TERRAIN_TYPES:
+        if cols[t] is None:
+            results[t] = None
+            per_type[t] = None
+            continue
+        results[t] = {}
+        for lvl in level_list:
+            idx = np.array([i for i in range(n_stat) if rows[i][0] == TERRAIN_TYPES.index(t) and rows[i][2] == lvl])
+            results[t][str(lvl)] = {**_tile_stats(stats, idx, env.dt), "col": cols[t]}
+        per_type[t] = _average(list(results[t].values()))
+    overall = _average([s for t in present for s in results[t].values()])
+
+    complexity = network_complexity(cfg.method, cfg.network, env.action_size, env.observation_size, env.target_dims)
+    n_deploy = param_count(actor_vars)
+    report: dict[str, Any] = {
+        "schema": SCHEMA,
+        "run_dir": str(run_dir),
+        "checkpoint": iteration,
+        "robot": cfg.robot,
+        "method": cfg.method,
+        "device": f"{jax.local_devices()[0].device_kind} ({jax.default_backend()})",
+        "settings": {
+            "levels": level_list,
+            "episodes_per_tile": int(episodes_per_tile),
+            "command": [float(command), 0.0, 0.0],
+            "max_seconds": float(max_seconds),
+            "steps": steps,
+            "ctrl_dt": env.dt,
+            "randomization": bool(randomization),
+            "noise_level": env.cfg.noise.level,
+            "seed": int(seed),
+            "tile_size": env.grid.tile_size,
+            "success_distance": env.grid.tile_size / 2,
+            "num_envs": len(rows),
+        },
+        "deployed_policy": {
+            "actor": type(tr.policy.actor).__name__,
+            "method": "policy",
+            "deterministic": True,
+            "params": n_deploy,
+            "decoder_params_removed": param_count(params["actor"]) - n_deploy,
+            "decoder_leaves_in_evaluated_params": len(leaked),
+            "matches_complexity": n_deploy == complexity["params_deploy"],
+        },
+        "results": results,
+        "summary": {"per_type": per_type, "overall": overall},
+        "training": training_summary(run_dir / "metrics.jsonl"),
+        "complexity": complexity,
+        "plots": [],
+        "video": None,
+        "timing": {},
+    }
+
+    if vtile is not None:
+        report["video"] = _video(env, np.asarray(frames), np.asarray(alive), Path(video), vtile, log)
+    t_video = time.perf_counter()
+
+    if write:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if plots:
+            report["plots"] = _plots(report, run_dir, out_dir, log)
+        report["timing"] = _timing(t_start, t_built, t_restored, t_rolled, t_video)
+        path = out_dir / "eval.json"
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+        os.replace(tmp, path)
+        report["json"] = str(path)
+    else:
+        report["timing"] = _timing(t_start, t_built, t_restored, t_rolled, t_video)
+    return report
+
+
+def _timing(t0, t1, t2, t3, t4) -> dict[str, float]:
+    return {"build_s": t1 - t0, "restore_s": t2 - t1, "rollout_s": t3 - t2, "video_s": t4 - t3,
+            "total_s": time.perf_counter() - t0}
+
+
+def _parse_video_tile(text: str | None, level_list: list[int], num_levels: int) -> tuple[str, int]:
+    if text is None:
+        return "stairs_up", level_list[len(level_list) // 2]
+    name, sep, lvl = text.partition(":")
+    if not sep or name not in TERRAIN_TYPES:
+        raise ValueError(f"--video-tile {text!r}: give TYPE:LEVEL with TYPE one of {', '.join(TERRAIN_TYPES)}")
+    try:
+        level = int(lvl)
+    except ValueError:
+        raise ValueError(f"--video-tile {text!r}: LEVEL must be an integer") from None
+    if not 0 <= level < num_levels:
+        raise ValueError(f"--video-tile {text!r}: level {level} not in 0..{num_levels - 1}")
+    return name, level
+
+
+# ----------------------------------------------------------------------------------- plots
+
+
+def plot_success(report: dict, path: Path) -> Path:
+    """Heat-map of the success rate per terrain type (rows) x level (columns), annotated."""
+    from matplotlib.figure import Figure
+
+    levels = report["settings"]["levels"]
+    types = list(report["results"])
+    grid = np.full((len(types), len(levels)), np.nan)
+    for i, t in enumerate(types):
+        for j, lvl in enumerate(levels):
+            if report["results"][t] is not None:
+                grid[i, j] = report["results"][t][str(lvl)]["success_rate"]
+    fig = Figure(figsize=(1.2 + 0.9 * len(levels), 0.8 + 0.55 * len(types)), dpi=110, layout="constrained")
+    ax = fig.subplots()
+    im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
+    for i in range(len(types)):
+        for j in range(len(levels)):
+            ax.text(j, i, "n/a" if np.isnan(grid[i, j]) else f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=8)
+    ax.set_xticks(range(len(levels)), [str(x) for x in levels], fontsize=8)
+    ax.set_yticks(range(len(types)), types, fontsize=8)
+    ax.set_xlabel("level", fontsize=9)
+    s = report["settings"]
+    ax.set_title(f"success rate, {report['robot']} / {report['method']} @ {report['checkpoint']}\n"
+                 f"v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episodes/tile", fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.05)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
+def _plots(report: dict, run_dir: Path, out_dir: Path, log) -> list[str]:
+    from swaqjax.plots import plot_training_curves
+
+    paths: list[str] = []
+    try:
+        paths += [str(p) for p in plot_training_curves(run_dir / "metrics.jsonl", run_dir)]
+    except (FileNotFoundError, ValueError, OSError) as e:
+        log(f"warning: no training curves ({e})")
+    try:
+        paths.append(str(plot_success(report, out_dir / "eval_success.png")))
+    except OSError as e:
+        log(f"warning: could not write eval_success.png ({e})")
+    return paths
+
+
+# ----------------------------------------------------------------------------------- video
+
+
+def _video(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, path: Path, tile: tuple[str, int], log) -> dict:
+    """Render the first episode of the video env; never raises (errors go into the dict)."""
+    last = int(np.flatnonzero(alive)[-1]) if alive.any() else 0
+    stride = max(int(round(1.0 / VIDEO_FPS / env.dt)), 1)
+    qpos = frames[: last + 1 : stride]
+    fps = 1.0 / (env.dt * stride)
+    info = {"tile": f"{tile[0]}:{tile[1]}", "fps": fps, "frames": int(qpos.shape[0])}
+    try:
+        images = render_frames(env, qpos)
+    except Exception as e:  # no OpenGL (headless CPU box), bad driver, ...
+        gl = os.environ.get("MUJOCO_GL", "(unset: GLFW)")
+        msg = (f"rendering failed with MUJOCO_GL={gl}: {type(e).__name__}: {str(e).strip().splitlines()[0] if str(e).strip() else ''}"
+               f" -- on a headless machine set MUJOCO_GL=egl (GPU or Mesa) or MUJOCO_GL=osmesa (needs libOSMesa) "
+               f"before running the eval; the evaluation numbers are unaffected")
+        log(f"warning: {msg}")
+        return {**info, "error": msg}
+    try:
+        info.update(write_video(images, path, fps))
+    except Exception as e:
+        msg = f"writing {path} failed: {type(e).__name__}: {e}"
+        log(f"warning: {msg}")
+        return {**info, "error": msg}
+    log(f"video: {info.get('path')} ({info['frames']} frames){' -- ' + info['note'] if 'note' in info else ''}")
+    return info
+
+
+def render_frames(env: LocomotionEnv, qpos: np.ndarray, size: tuple[int, int] = VIDEO_SIZE) -> list[np.ndarray]:
+    """[H, W, 3] uint8 images of `qpos` [F, nq] with a camera tracking the base."""
+    import mujoco
+
+    m = env.em.mj_model
+    width, height = size
+    m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
+    m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+    data = mujoco.MjData(m)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = int(env.em.base_body)
+    cam.distance = 1.2 + 4.0 * env.robot.init_base_height
+    cam.elevation = -20.0
+    w, z = float(qpos[0, 3]), float(qpos[0, 6])  # initial heading (spawn yaw): view from behind-left
+    cam.azimuth = math.degrees(2 * math.atan2(z, w)) + 45.0
+    renderer = mujoco.Renderer(m, height=height, width=width)
+    try:
+        images = []
+        for q in qpos:
+            data.qpos[:] = q
+            mujoco.mj_forward(m, data)
+            renderer.update_scene(data, camera=cam)
+            images.append(renderer.render().copy())
+    finally:
+        renderer.close()
+    return images
+
+
+def write_video(images: list[np.ndarray], path: Path, fps: float) -> dict:
+    """Write an mp4 with imageio or mediapy or an ffmpeg binary; else PNG frames + a note."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        import imageio.v2 as imageio
+
+        imageio.mimwrite(path, images, fps=fps)
+        return {"path": str(path), "writer": "imageio"}
+    except Exception:  # not installed, or no ffmpeg plugin
+        pass
+    try:
+        import mediapy
+
+        mediapy.write_video(path, images, fps=fps)
+        return {"path": str(path), "writer": "mediapy"}
+    except Exception:
+        pass
+    ffmpeg = shutil.which("ffmpeg")
+    if ffmpeg and images:
+        h, w = images[0].shape[:2]
+        cmd = [ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
+               "-r", f"{fps:g}", "-i", "-", "-pix_fmt", "yuv420p", "-vcodec", "libx264", str(path)]
+        proc = subprocess.run(cmd, input=b"".join(np.ascontiguousarray(i).tobytes() for i in images),
+                              capture_output=True)
+        if proc.returncode == 0:
+            return {"path": str(path), "writer": "ffmpeg"}
+    frames_dir = path.with_name(path.stem + "_frames")
+    frames_dir.mkdir(parents=True, exist_ok=True)
+    _write_pngs(images, frames_dir)
+    note = (f"no video writer (imageio[ffmpeg], mediapy or ffmpeg) is installed: wrote {len(images)} PNG frames to "
+            f"{frames_dir}; make the mp4 with: ffmpeg -framerate {fps:g} -i {frames_dir}/frame_%05d.png "
+            f"-pix_fmt yuv420p {path}")
+    (frames_dir / "README.txt").write_text(note + "\n")
+    return {"path": str(frames_dir), "writer": "png", "note": note}
+
+
+def _write_pngs(images: list[np.ndarray], directory: Path) -> None:
+    try:
+        from PIL import Image
+
+        for i, img in enumerate(images):
+            Image.fromarray(img).save(directory / f"frame_{i:05d}.png")
+    except ImportError:
+        from matplotlib.image import imsave
+
+        for i, img in enumerate(images):
+            imsave(directory / f"frame_{i:05d}.png", img)
+
+
+# ----------------------------------------------------------------------------------- CLI
+
+
+def format_report(report: dict) -> str:
+    """The per-type x level table, the training summary and the complexity numbers."""
+    s = report["settings"]
+    head = f"{'terrain':<12} {'level':>5} {'success':>8} {'fall':>6} {'vx err':>7} {'dist [m]':>9} {'time [s]':>9}"
+    lines = [
+        f"{report['robot']} / {report['method']}, checkpoint {report['checkpoint']} of {report['run_dir']} "
+        f"({report['device']})",
+        f"command v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episodes per tile, {s['max_seconds']:g} s, "
+        f"randomization {'on' if s['randomization'] else 'off'}; success = {s['success_distance']:g} m from spawn "
+        "before any fall",
+        "", head, "-" * len(head),
+    ]
+
+    def row(name, lvl, st):
+        return (f"{name:<12} {lvl:>5} {st['success_rate']:>8.2f} {st['fall_rate']:>6.2f} {st['vx_error']:>7.3f} "
+                f"{st['distance']:>9.2f} {st['time_s']:>9.2f}")
+
+    for t, per_level in report["results"].items():
+        if per_level is None:
+            lines.append(f"{t:<12} {'-':>5}   (no column of this type in the grid)")
+            continue
+        for lvl, st in per_level.items():
+            lines.append(row(t, lvl, st))
+    if report["summary"]["overall"]:
+        lines.append("-" * len(head))
+        lines.append(row("all", "", report["summary"]["overall"]))
+    tr = report["training"]
+    lines.append("")
+    if tr is None:
+        lines.append("training: no metrics.jsonl in the run dir")
+    else:
+        fmt = lambda x, f=".3f": "n/a" if x is None else format(x, f)  # noqa: E731
+        lines.append(f"training: {tr['iterations_trained']} iterations; peak terrain/mean_level {fmt(tr['peak_mean_level'], '.2f')}, "
+                     f"tracking/vx_error (last 100) {fmt(tr['vx_error_last100'])}, episode/return final "
+                     f"{fmt(tr['final_return'], '.2f')} peak {fmt(tr['peak_return'], '.2f')}")
+    c = report["complexity"]
+    lines.append(f"complexity: train params {c['params_train']:,}, deploy params {c['params_deploy']:,}, "
+                 f"deploy MACs {c['macs_deploy']:,} / step, critic params {c['params_critic']:,}")
+    d = report["deployed_policy"]
+    lines.append(f"evaluated: {d['actor']}.policy, mean actions, {d['params']:,} params "
+                 f"({d['decoder_params_removed']:,} decoder params removed)")
+    return "\n".join(lines)
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m swaqjax.eval", description=__doc__.split("\n")[0])
+    p.add_argument("--run", required=True, help="run directory (runs/<name>) with config.json and checkpoints/")
+    p.add_argument("--checkpoint", type=int, help="iteration of the checkpoint to evaluate (default: latest)")
+    p.add_argument("--episodes-per-tile", type=int, default=DEFAULT_EPISODES)
+    p.add_argument("--levels", help="comma-separated levels or 'all' (default: 4 spread from 0 to the top: 0,3,6,9)")
+    p.add_argument("--command", type=float, default=DEFAULT_COMMAND, help="forward velocity command v_x [m/s]")
+    p.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS, help="episode length [s]")
+    p.add_argument("--no-randomization", action="store_true", help="disable domain randomisation and pushes")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--video", help="render one episode to this mp4")
+    p.add_argument("--video-tile", help="TYPE:LEVEL of the video (default stairs_up at the middle evaluated level)")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--out", help="output directory for eval.json / eval_success.png (default: the run dir)")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        report = evaluate(
+            args.run, checkpoint=args.checkpoint, levels=args.levels, episodes_per_tile=args.episodes_per_tile,
+            command=args.command, max_seconds=args.max_seconds, randomization=not args.no_randomization,
+            seed=args.seed, video=args.video, video_tile=args.video_tile, plots=not args.no_plots,
+            out_dir=args.out, log=lambda s: print(s, file=sys.stderr))
+    except (FileNotFoundError, CheckpointError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(format_report(report))
+    print(f"\nwrote {report['json']}" + (f" and {len(report['plots'])} plots" if report["plots"] else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
