@@ -70,7 +70,8 @@ def _choose_gl_backend() -> None:
         os.environ["MUJOCO_GL"] = "egl"
 
 
-_choose_gl_backend()
+if __name__ == "__main__":  # the CLI: before mujoco is imported below (a library caller sets MUJOCO_GL itself)
+    _choose_gl_backend()
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
@@ -547,7 +548,7 @@ def plot_success(report: dict, path: Path) -> Path:
         for j, lvl in enumerate(levels):
             if report["results"][t] is not None:
                 grid[i, j] = report["results"][t][str(lvl)]["success_rate"]
-    fig = Figure(figsize=(1.2 + 0.9 * len(levels), 0.8 + 0.55 * len(types)), dpi=110, layout="constrained")
+    fig = Figure(figsize=(max(4.0, 1.6 + 0.8 * len(levels)), 1.2 + 0.45 * len(types)), dpi=110, layout="constrained")
     ax = fig.subplots()
     im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
     for i in range(len(types)):
@@ -558,7 +559,7 @@ def plot_success(report: dict, path: Path) -> Path:
     ax.set_xlabel("level", fontsize=9)
     s = report["settings"]
     ax.set_title(f"success rate, {report['robot']} / {report['method']} @ {report['checkpoint']}\n"
-                 f"v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episodes/tile", fontsize=9)
+                 f"v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episode(s) per tile", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.05)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -611,10 +612,18 @@ def _video(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, path: Path
 
 def render_frames(env: LocomotionEnv, qpos: np.ndarray, size: tuple[int, int] = VIDEO_SIZE) -> list[np.ndarray]:
     """[H, W, 3] uint8 images of `qpos` [F, nq] with a camera tracking the base."""
+    import copy
+
     import mujoco
 
-    m = env.em.mj_model
+    m = copy.deepcopy(env.em.mj_model)  # visual tweaks only, on a copy: the env's model stays as built
     width, height = size
+    m.vis.headlight.ambient[:] = 0.35
+    m.vis.headlight.diffuse[:] = 0.7
+    m.vis.headlight.specular[:] = 0.1
+    terrain = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "terrain")
+    if terrain >= 0:
+        m.geom_rgba[terrain] = (0.62, 0.66, 0.72, 1.0)
     m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
     m.vis.global_.offheight = max(m.vis.global_.offheight, height)
     data = mujoco.MjData(m)
