@@ -30,7 +30,8 @@ The numbers (all in the JSON under `results[]`, one entry per phase and N):
   `physics_steps_per_s` = that x substeps; `realtime_factor` = simulated s per wall s.
 * `train`: `transitions_per_s` = iterations x batch / seconds (batch = N x T), end to end;
   `iteration_s` = seconds / iterations; `rollout_s` (rollout + bootstrap value, same state);
-  `update_s` = iteration_s - rollout_s; `update_alone_s` (GAE + statistics + update on a stored
+  `update_s` = iteration_s - rollout_s (a difference of medians: noisy where the two are close);
+  `update_alone_s` (GAE + statistics + update on a stored
   batch); `rollout_steps_per_s` = N T / rollout_s (env steps with policy inference);
   `peak_bytes_in_use`: the process-wide high-water mark of device 0 so far (null where the
   backend gives no memory stats, e.g. CPU); `program_bytes`: XLA's memory analysis of the
@@ -250,7 +251,7 @@ def make_env(cfg: C.TrainConfig):
     from swaqjax.env import LocomotionEnv
     from swaqjax.robots import get_robot
 
-    key = (cfg.robot, cfg.env)
+    key = (cfg.robot, dataclasses.replace(cfg.env, num_envs=0))  # the env acts on one env: N is not part of it
     if key not in _ENVS:
         log(f"building the {cfg.robot} env (terrain {cfg.env.terrain.num_levels} x {cfg.env.terrain.num_cols} "
             f"tiles of {cfg.env.terrain.tile_size} m at {cfg.env.terrain.resolution} m, MJX model)")
@@ -531,14 +532,25 @@ def bench_scaling(cfg: C.TrainConfig, ks: Sequence[int], mode: str, iterations: 
         n = cfg.env.num_envs * k if mode == "weak" else cfg.env.num_envs
         sub = C.apply_overrides(cfg, [f"env.num_envs={n}"])
         runs.append(bench_train(sub, iterations, reps, devices=local[:k], split=split))
-    k0, r0 = ks[0], runs[0]["transitions_per_s"]["median"]
-    for k, r in zip(ks, runs):
-        r["scaling"] = {"mode": mode, "k": k, "efficiency": r["transitions_per_s"]["median"] / (k / k0 * r0),
-                        "speedup": r["transitions_per_s"]["median"] / r0}
-    return {"mode": mode, "devices": ks, "baseline_devices": k0,
-            "formula": "efficiency_K = rate_K / ((K / K0) * rate_K0), rate = transitions/s, K0 = smallest K; "
-                       "weak: N = num_envs * K, strong: N = num_envs",
-            "runs": runs}
+    rates = [r["transitions_per_s"]["median"] for r in runs]
+    for k, r, (eff, speedup) in zip(ks, runs, scaling_efficiency(ks, rates)):
+        r["scaling"] = {"mode": mode, "k": k, "efficiency": eff, "speedup": speedup}
+    return {"mode": mode, "devices": ks, "baseline_devices": ks[0], "formula": SCALING_FORMULA, "runs": runs}
+
+
+SCALING_FORMULA = ("efficiency_K = rate_K / ((K / K0) * rate_K0), speedup_K = rate_K / rate_K0, rate = "
+                   "transitions/s, K0 = smallest K; weak: N = num_envs * K, strong: N = num_envs")
+
+
+def scaling_efficiency(ks: Sequence[int], rates: Sequence[float]) -> list[tuple[float, float]]:
+    """(efficiency, speed-up) per K against the smallest K0: rate_K / ((K / K0) rate_K0), rate_K / rate_K0.
+
+    The same formula serves weak and strong scaling: with the work per device fixed (weak) or the
+    total fixed (strong), perfect scaling multiplies transitions/s by K / K0 either way.
+    """
+    order = sorted(range(len(ks)), key=lambda i: ks[i])
+    k0, r0 = ks[order[0]], rates[order[0]]
+    return [(r / (k / k0 * r0), r / r0) for k, r in zip(ks, rates)]
 
 
 # ----------------------------------------------------------------------------------- tables

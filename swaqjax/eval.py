@@ -26,7 +26,10 @@ Observation noise and domain randomisation (with pushes) are those of training u
 Outputs (in `--out`, default the run dir): `eval.json` (schema below), `eval_success.png`
 (success rate per type x level); the training curves (`plots.plot_training_curves`:
 curves.png, losses.png, rewards.png) go into the run dir. `--video out.mp4` renders one
-episode with `mujoco.Renderer` (PNG frames when no video writer is installed).
+episode with `mujoco.Renderer` (PNG frames when no video writer is installed). The CLI sets
+MUJOCO_GL=egl, if unset, on a GPU host or a Linux box without a display (before mujoco is
+imported); a library caller of `evaluate(video=...)` sets MUJOCO_GL itself. A rendering failure
+is reported (in eval.json's "video" and on stderr), never fatal.
 
 eval.json (schema "swaqjax.eval/1"):
     run_dir, checkpoint, robot, method, device
@@ -109,7 +112,8 @@ STAT_KEYS = ("success_rate", "fall_rate", "vx_error", "distance", "time_s")
 # ----------------------------------------------------------------------------------- setup
 
 
-def eval_env_config(env_cfg: C.EnvConfig, command: float, max_seconds: float, randomization: bool = True) -> C.EnvConfig:
+def eval_env_config(env_cfg: C.EnvConfig, command: float, max_seconds: float,
+                    randomization: bool = True) -> C.EnvConfig:
     """The training env config with a fixed forward command (v_x = command, v_y = yaw = 0).
 
     `zero_below` is set to 0 so a small command is not zeroed; the time limit is stretched to
@@ -237,7 +241,8 @@ class _Stats(NamedTuple):
     success: jax.Array  # [N] bool
     fell: jax.Array  # [N] bool
     steps: jax.Array  # [N] int32 control steps of the first episode
-    vx_error: jax.Array  # [N] sum of |v_x - command| over them
+    vx_error: jax.Array  # [N] sum of |v_x - command| over them (finite values only)
+    vx_steps: jax.Array  # [N] int32 steps summed in vx_error (a NaN blow-up's last step is left out)
     distance: jax.Array  # [N] max xy distance from the spawn point
 
 
@@ -257,8 +262,8 @@ def _make_rollout(env: LocomotionEnv, actor: Any, method: Any, num_steps: int) -
         n = keys.shape[0]
         origin = state.info.origin[:, :2]
         zeros = jnp.zeros((n,), jnp.float32)
-        stats = _Stats(jnp.ones((n,), bool), jnp.zeros((n,), bool), jnp.zeros((n,), bool),
-                       jnp.zeros((n,), jnp.int32), zeros, zeros)
+        count = jnp.zeros((n,), jnp.int32)
+        stats = _Stats(jnp.ones((n,), bool), jnp.zeros((n,), bool), jnp.zeros((n,), bool), count, zeros, count, zeros)
 
         def one_step(carry, _):
             state, a_carry, first, st = carry
@@ -269,13 +274,16 @@ def _make_rollout(env: LocomotionEnv, actor: Any, method: Any, num_steps: int) -
             # qpos after a step is the physics result unless the env was just reset (done)
             dist = jnp.linalg.norm(nxt.data.qpos[:, :2] - origin, axis=-1)
             moving = st.alive & ~done
+            vx = nxt.metrics["tracking/vx_error"]
+            vx_ok = st.alive & jnp.isfinite(vx)
             success = st.success | (moving & (dist > half_tile))
             new = _Stats(
                 alive=st.alive & ~done,
                 success=success,
                 fell=st.fell | (st.alive & nxt.terminated & ~st.success),
                 steps=st.steps + st.alive.astype(jnp.int32),
-                vx_error=st.vx_error + jnp.where(st.alive, nxt.metrics["tracking/vx_error"], 0.0),
+                vx_error=st.vx_error + jnp.where(vx_ok, vx, 0.0),
+                vx_steps=st.vx_steps + vx_ok.astype(jnp.int32),
                 distance=jnp.where(moving, jnp.maximum(st.distance, dist), st.distance),
             )
             return (nxt, a_carry, done, new), (nxt.data.qpos[video_index], new.alive[video_index])
@@ -304,11 +312,12 @@ def _episode_keys(seed: int, type_idx: np.ndarray, levels: np.ndarray, episodes:
 
 
 def _tile_stats(st: dict[str, np.ndarray], idx: np.ndarray, dt: float) -> dict[str, Any]:
-    steps = np.maximum(st["steps"][idx], 1)
+    counted = st["vx_steps"][idx]
+    per_episode = st["vx_error"][idx][counted > 0] / counted[counted > 0]
     return {
         "success_rate": float(np.mean(st["success"][idx])),
         "fall_rate": float(np.mean(st["fell"][idx])),
-        "vx_error": float(np.mean(st["vx_error"][idx] / steps)),
+        "vx_error": float(np.mean(per_episode)) if per_episode.size else None,
         "distance": float(np.mean(st["distance"][idx])),
         "time_s": float(np.mean(st["steps"][idx]) * dt),
         "episodes": int(idx.size),
@@ -316,9 +325,13 @@ def _tile_stats(st: dict[str, np.ndarray], idx: np.ndarray, dt: float) -> dict[s
 
 
 def _average(stats: Sequence[dict]) -> dict[str, Any] | None:
+    """Unweighted mean over tiles (None values left out)."""
     if not stats:
         return None
-    out = {k: float(np.mean([s[k] for s in stats])) for k in STAT_KEYS}
+    out = {}
+    for k in STAT_KEYS:
+        vals = [s[k] for s in stats if s[k] is not None]
+        out[k] = float(np.mean(vals)) if vals else None
     out["episodes"] = int(sum(s["episodes"] for s in stats))
     return out
 
@@ -431,7 +444,7 @@ def evaluate(
     keys = _episode_keys(seed, type_idx, lvl_arr, ep_arr)
     steps = max(int(round(max_seconds / env.dt)), 1)
     log(f"evaluating {run_dir} checkpoint {iteration}: {len(present)} terrain types x levels {level_list} x "
-        f"{episodes_per_tile} episodes = {len(rows)} envs, {steps} steps ({steps * env.dt:g} s), "
+        f"{episodes_per_tile} episode(s) = {len(rows)} envs, {steps} steps ({steps * env.dt:g} s), "
         f"command v_x = {command:g} m/s, randomization {'on' if randomization else 'off'}")
 
     stats, frames, alive = prep.run(actor_vars, keys, jnp.asarray(lvl_arr), jnp.asarray(col_arr),
@@ -506,12 +519,32 @@ def evaluate(
         report["timing"] = _timing(t_start, t_built, t_restored, t_rolled, t_video)
         path = out_dir / "eval.json"
         tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(report, indent=2) + "\n")
+        tmp.write_text(json.dumps(_json_safe(report), indent=2, allow_nan=False) + "\n")
         os.replace(tmp, path)
         report["json"] = str(path)
     else:
         report["timing"] = _timing(t_start, t_built, t_restored, t_rolled, t_video)
     return report
+
+
+def _json_safe(x: Any) -> Any:
+    """Strict-JSON copy: non-finite floats become None, numpy scalars Python ones."""
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, (np.integer, int)):
+        return int(x)
+    if isinstance(x, (np.floating, float)):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
+def clear_cache() -> None:
+    """Drop the trainer / env / compiled rollout kept between `evaluate` calls."""
+    _CACHE.clear()
 
 
 def _timing(t0, t1, t2, t3, t4) -> dict[str, float]:
@@ -595,7 +628,8 @@ def _video(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, path: Path
         images = render_frames(env, qpos)
     except Exception as e:  # no OpenGL (headless CPU box), bad driver, ...
         gl = os.environ.get("MUJOCO_GL", "(unset: GLFW)")
-        msg = (f"rendering failed with MUJOCO_GL={gl}: {type(e).__name__}: {str(e).strip().splitlines()[0] if str(e).strip() else ''}"
+        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        msg = (f"rendering failed with MUJOCO_GL={gl}: {type(e).__name__}: {first}"
                f" -- on a headless machine set MUJOCO_GL=egl (GPU or Mesa) or MUJOCO_GL=osmesa (needs libOSMesa) "
                f"before running the eval; the evaluation numbers are unaffected")
         log(f"warning: {msg}")
@@ -707,15 +741,18 @@ def format_report(report: dict) -> str:
     lines = [
         f"{report['robot']} / {report['method']}, checkpoint {report['checkpoint']} of {report['run_dir']} "
         f"({report['device']})",
-        f"command v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episodes per tile, {s['max_seconds']:g} s, "
+        f"command v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episode(s) per tile, {s['max_seconds']:g} s, "
         f"randomization {'on' if s['randomization'] else 'off'}; success = {s['success_distance']:g} m from spawn "
         "before any fall",
         "", head, "-" * len(head),
     ]
 
+    def num(x, width, f):
+        return f"{'n/a':>{width}}" if x is None else f"{x:>{width}{f}}"
+
     def row(name, lvl, st):
-        return (f"{name:<12} {lvl:>5} {st['success_rate']:>8.2f} {st['fall_rate']:>6.2f} {st['vx_error']:>7.3f} "
-                f"{st['distance']:>9.2f} {st['time_s']:>9.2f}")
+        return (f"{name:<12} {lvl:>5} {num(st['success_rate'], 8, '.2f')} {num(st['fall_rate'], 6, '.2f')} "
+                f"{num(st['vx_error'], 7, '.3f')} {num(st['distance'], 9, '.2f')} {num(st['time_s'], 9, '.2f')}")
 
     for t, per_level in report["results"].items():
         if per_level is None:
@@ -732,7 +769,8 @@ def format_report(report: dict) -> str:
         lines.append("training: no metrics.jsonl in the run dir")
     else:
         fmt = lambda x, f=".3f": "n/a" if x is None else format(x, f)  # noqa: E731
-        lines.append(f"training: {tr['iterations_trained']} iterations; peak terrain/mean_level {fmt(tr['peak_mean_level'], '.2f')}, "
+        lines.append(f"training: {tr['iterations_trained']} iterations; peak terrain/mean_level "
+                     f"{fmt(tr['peak_mean_level'], '.2f')}, "
                      f"tracking/vx_error (last 100) {fmt(tr['vx_error_last100'])}, episode/return final "
                      f"{fmt(tr['final_return'], '.2f')} peak {fmt(tr['peak_return'], '.2f')}")
     c = report["complexity"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import signal
 import sys
 import time
@@ -58,7 +59,7 @@ class Trainer(NamedTuple):
 def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = None) -> Trainer:
     """Validate `cfg` and build the env (terrain, MJX model), networks and optimiser."""
     C.validate(cfg)
-    devices = list(devices if devices is not None else jax.local_devices())
+    devices = list(devices if devices is not None else jax.devices())
     if cfg.env.num_envs % len(devices):
         raise ValueError(f"config env.num_envs = {cfg.env.num_envs} must be a multiple of the "
                          f"{len(devices)} local devices it is sharded over")
@@ -77,8 +78,12 @@ def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = Non
 def init_state(tr: Trainer, key: jax.Array) -> TrainState:
     """Fresh parameters, optimiser, target statistics, N reset envs and zero recurrent state."""
     cfg, n = tr.cfg, tr.cfg.env.num_envs
-    k_env, k_actor, k_critic, k_run = jax.random.split(key, 4)
+    k_env, k_len, k_actor, k_critic, k_run = jax.random.split(key, 5)
     env_state = jax.vmap(tr.env.reset)(jax.random.split(k_env, n))
+    # rsl_rl's init_at_random_ep_len: spread the first time-outs over an episode, so resets
+    # (and the curriculum) do not all happen in the same iteration
+    steps = jax.random.randint(k_len, (n,), 0, cfg.env.physics.episode_steps)
+    env_state = env_state.replace(info=env_state.info.replace(step=steps))
     obs_dim = {k: v.shape[-1] for k, v in env_state.obs.items()}
     a_carry = tr.policy.actor.initialize_carry(n)
     c_carry = tr.policy.critic.initialize_carry(n)
@@ -369,8 +374,15 @@ def run_dir_for(args: argparse.Namespace) -> Path:
     return RUNS_DIR / f"{args.robot}_{args.method}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
 
 
+def maybe_initialize_distributed() -> None:
+    """Join a multi-host job when the standard JAX variables name a coordinator."""
+    if os.environ.get("JAX_COORDINATOR_ADDRESS"):
+        jax.distributed.initialize()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
+    maybe_initialize_distributed()
     try:
         cfg = config_from_args(args)
         run_dir = run_dir_for(args)

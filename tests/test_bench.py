@@ -1,0 +1,86 @@
+"""`swaqjax.bench` on the CPU at toy sizes: every phase runs and the JSON has its fields.
+
+Speed is never asserted (CPU numbers mean nothing); only that the numbers exist and are > 0.
+"""
+
+import json
+import math
+
+import pytest
+
+from swaqjax import bench as B
+
+ARGS = ["--robot", "go1", "--preset", "smoke", "--num-envs", "4", "--steps", "2", "--iterations", "1",
+        "--reps", "2", "--set", "ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1"]
+
+
+def _positive(x):
+    return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
+
+
+def test_all_phases_write_json(tmp_path, monkeypatch, capsys):
+    # `all` always adds N = 4096, which the CPU cap brings down to 4 here: one N, one compile per phase
+    monkeypatch.setitem(B.CPU_CAPS, "num_envs", 4)
+    warp_ok, _ = B.warp_available()
+    impls = ["jax"] if warp_ok else ["jax", "warp"]  # without warp: the warp ceiling must report, not crash
+    out = tmp_path / "bench.json"
+    assert B.main(["all", *ARGS, "--impl", *impls, "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "env/ceil" in printed and "ceiling[jax]" in printed
+
+    rep = json.loads(out.read_text())
+    for key in ("command", "robot", "system", "physics", "overrides", "num_envs", "steps", "iterations", "results",
+                "table", "summary", "notes"):
+        assert key in rep, key
+    sysinfo = rep["system"]
+    for key in ("device_kind", "backend", "jax", "mujoco", "mujoco_mjx"):
+        assert sysinfo[key], key
+    assert rep["physics"]["impl"] == "jax"
+    assert rep["physics"]["solver_iterations"] >= 1 and rep["physics"]["ls_iterations"] >= 1
+    assert rep["overrides"] == ["ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1"]
+    assert rep["num_envs"] == [4] and any("capped" in n for n in rep["notes"])
+
+    by = {(r["phase"], r["impl"]): r for r in rep["results"]}
+    for phase in (("ceiling", "jax"), ("env", "jax")):
+        r = by[phase]
+        assert r["num_envs"] == 4 and r["steps"] == 2
+        assert _positive(r["steps_per_s"]["median"]) and _positive(r["compile_s"])
+        assert r["steps_per_s"]["min"] <= r["steps_per_s"]["median"] <= r["steps_per_s"]["max"]
+        assert len(r["seconds"]["all"]) == 2 and r["finite_qpos"]
+        assert r["physics"]["solver_iterations"] == rep["physics"]["solver_iterations"]
+    if not warp_ok:
+        assert "not installed" in by[("ceiling", "warp")]["error"]
+
+    t = by[("train", "jax")]
+    assert t["batch"] == 4 * 2 and t["iterations"] == 1 and t["devices"] == 1
+    for key in ("compile_s", "iteration_s", "rollout_s", "update_alone_s", "rollout_steps_per_s"):
+        assert _positive(t[key]), key
+    assert _positive(t["transitions_per_s"]["median"]) and math.isfinite(t["update_s"])
+    proj = t["projected_6000"]
+    assert proj["iterations"] == 6000 and proj["batch"] == 4096 * 24
+    assert _positive(proj["at_paper_batch"]["hours"]) and "h" in proj["at_paper_batch"]["text"]
+    assert "peak_bytes_in_use" in t  # null on the CPU backend
+    assert t["finite_loss"]
+
+    (row,) = rep["summary"]
+    assert _positive(row["env_over_ceiling"]) and _positive(row["train_over_env"])
+
+
+def test_scaling_efficiency_formula():
+    # K0 = 1 at 100/s; K = 2 at 180/s is 90 % efficient, K = 4 at 400/s is perfect
+    eff = B.scaling_efficiency([1, 2, 4], [100.0, 180.0, 400.0])
+    assert eff == pytest.approx([(1.0, 1.0), (0.9, 1.8), (1.0, 4.0)])
+    # the baseline is the smallest K, wherever it is listed
+    assert B.scaling_efficiency([4, 2], [300.0, 200.0]) == pytest.approx([(0.75, 1.5), (1.0, 1.0)])
+
+
+def test_cpu_caps_and_defaults():
+    args = B.parse_args(["all", "--robot", "go1", "--num-envs", "1024"])
+    ns, steps, iters, notes = B.resolve_sizes(args)
+    if B.jax.default_backend() == "cpu":
+        assert ns == [B.CPU_CAPS["num_envs"]] and steps == B.CPU_CAPS["steps"]
+        assert iters == B.CPU_CAPS["iterations"] and notes
+    else:
+        assert ns == [1024, 4096] and steps == 100 and iters == 5
+    args = B.parse_args(["train", "--robot", "go1", "--num-envs", "1024", "--no-cpu-cap"])
+    assert B.resolve_sizes(args)[:3] == ([1024], 100, 5)

@@ -1,0 +1,675 @@
+"""LocomotionEnv: shapes, NaN-freedom, termination / truncation / auto-reset, the reconstruction
+target, reward terms, compile-once, bad input, domain randomisation and pushes, the curriculum,
+and standing physics.
+
+Cost: compiling `step` on CPU takes ~30-45 s, so the Go1 env is built ONCE per module, and
+`reset_on` and `step` (vmapped over N = 8 envs) are jitted once and shared by every test. Every
+state handed to `step` keeps the shapes and dtypes of a reset state (the `_set_*` helpers cast
+to the old dtype), so nothing recompiles: `test_step_compiles_once` counts the traces of the
+shared step over the whole module. Scenarios that need another config (pushes every step, no
+noise) are built by editing the state (timers, domain, qpos) rather than by a second env.
+Rollouts loop over the compiled step in Python (~5 ms a step) rather than compiling a scan of it
+(another ~40 s). The G1 is checked with `jax.eval_shape` only (tracing, no compile).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from swaqjax.config import REWARD_TERMS, TERRAIN_TYPES, RewardConfig, apply_overrides, preset, validate
+from swaqjax.env import randomize as dr
+from swaqjax.env.locomotion import METRIC_KEYS, LocomotionEnv
+from swaqjax.env.rewards import TERMS, RewardContext, compute_terms, total_reward
+from swaqjax.robots import get_robot
+from swaqjax.terrain import height_at, scan_points
+from swaqjax.types import EnvState
+
+N = 8  # envs of every batched call (one compiled shape)
+HALF = N // 2
+UPSIDE_DOWN = (0.0, 1.0, 0.0, 0.0)  # quaternion (w, x, y, z): 180 deg about x
+STEP_TRACES: list[int] = []  # one entry per trace of the module's jitted step
+
+
+# ====================================================================================== fixtures
+class Sim:
+    """The Go1 smoke env and its two compiled batched functions, shared by the module."""
+
+    def __init__(self):
+        self.cfg = preset("go1", name="smoke").env
+        self.robot = get_robot("go1")
+        self.env = LocomotionEnv(self.robot, self.cfg)
+        self.nj = self.robot.num_joints
+        self._reset_on = jax.jit(jax.vmap(self.env.reset_on))
+
+        def counted_step(state, action):
+            STEP_TRACES.append(1)  # runs only while tracing
+            return jax.vmap(self.env.step)(state, action)
+
+        self.step = jax.jit(counted_step)
+
+    @property
+    def top_level(self) -> int:
+        return self.env.grid.num_levels - 1
+
+    def reset_on(self, seed: int, levels, cols) -> EnvState:
+        keys = jax.random.split(jax.random.PRNGKey(seed), N)
+        return self._reset_on(keys, _batch(levels, jnp.int32), _batch(cols, jnp.int32))
+
+    def standing(self, seed: int, levels=0, cols=None, command=(0.0, 0.0, 0.0)) -> EnvState:
+        """A reset state with the nominal physics, no push due and a fixed command."""
+        cols = np.arange(N) % self.env.grid.num_cols if cols is None else cols
+        s = self.reset_on(seed, levels, cols)
+        nom = dr.nominal_domain(self.env.em, self.cfg.randomization)
+        dom = jax.tree.map(lambda x, y: jnp.broadcast_to(y, x.shape).astype(x.dtype), s.info.domain, nom)
+        s = s.replace(info=s.info.replace(domain=dom))
+        return _set_info(s, push_steps_left=10**6, command=command)
+
+    def zeros(self) -> jax.Array:
+        return jnp.zeros((N, self.nj), jnp.float32)
+
+    def rollout(self, state: EnvState, steps: int, actions=None):
+        """Yield the state after each of `steps` control steps (zero actions unless given)."""
+        for t in range(steps):
+            state = self.step(state, self.zeros() if actions is None else actions[t])
+            yield state
+
+
+@pytest.fixture(scope="module")
+def sim() -> Sim:
+    return Sim()
+
+
+# ====================================================================================== helpers
+def _batch(v, dtype) -> jax.Array:
+    return jnp.broadcast_to(jnp.asarray(v, dtype), (N,))
+
+
+def _set_info(state: EnvState, **fields) -> EnvState:
+    """`state` with info fields replaced: values broadcast to the batch and cast to the old dtype,
+    so the jitted step sees the same avals (no recompile)."""
+    info = state.info
+    new = {k: jnp.broadcast_to(jnp.asarray(v), getattr(info, k).shape).astype(getattr(info, k).dtype)
+           for k, v in fields.items()}
+    return state.replace(info=info.replace(**new))
+
+
+def _set_qpos(state: EnvState, index, value, envs=slice(None)) -> EnvState:
+    qpos = state.data.qpos.at[envs, index].set(jnp.asarray(value, state.data.qpos.dtype))
+    return state.replace(data=state.data.replace(qpos=qpos))
+
+
+def _twins(state: EnvState) -> EnvState:
+    """Envs HALF.. become exact copies of envs 0..HALF-1 (same physics, same PRNG keys)."""
+    return jax.tree.map(lambda x: jnp.concatenate([x[:HALF], x[:HALF]]), state)
+
+
+def _np(x) -> np.ndarray:
+    return np.asarray(x)
+
+
+def _cols_covering_all_types(col_types: np.ndarray, n: int) -> np.ndarray:
+    """n column indices, round-robin over the terrain types, so every type appears."""
+    per_type = [list(np.flatnonzero(col_types == k)) for k in range(len(TERRAIN_TYPES))]
+    cols = []
+    while len(cols) < n:
+        for c in per_type:
+            if c and len(cols) < n:
+                cols.append(c.pop(0))
+    return np.array(cols)
+
+
+def _features_np(sim: Sim, state: EnvState) -> np.ndarray:
+    """[N, 3 + O + P] reconstruction features [v_b, clean obs, height scan] recomputed on the host
+    (NumPy, MuJoCo's quaternion maths) from the state's qpos / qvel / info: independent of the
+    env's observation code."""
+    env, nc, robot = sim.env, sim.cfg.noise, sim.robot
+    qpos, qvel, info = _np(state.data.qpos).astype(np.float64), _np(state.data.qvel).astype(np.float64), state.info
+    points = scan_points(robot.scan_x, robot.scan_y).astype(np.float64)
+    grid = env.grid
+    out = []
+    for i in range(N):
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, qpos[i, 3:7] / np.linalg.norm(qpos[i, 3:7]))
+        rot = mat.reshape(3, 3)
+        yaw = np.arctan2(rot[1, 0], rot[0, 0])
+        c, s = np.cos(yaw), np.sin(yaw)
+        world = qpos[i, :2] + points @ np.array([[c, s], [-s, c]])
+        scan = np.clip(height_at(grid.heights, grid.origin_xy, grid.resolution, world) - qpos[i, 2],
+                       -nc.height_scan_clip, nc.height_scan_clip)
+        phase = 2 * np.pi * float(info.gait_phase[i])
+        clean = np.concatenate([
+            qvel[i, 3:6] * nc.scale_ang_vel,
+            rot.T @ np.array([0.0, 0.0, -1.0]),
+            _np(info.command[i]) * np.asarray(nc.scale_command),
+            qpos[i, env.em.qpos_adr] - np.asarray(robot.default_pose),
+            qvel[i, env.em.dof_adr] * nc.scale_joint_vel,
+            _np(info.last_action[i]),
+            [np.sin(phase), np.cos(phase)],
+        ])
+        out.append(np.concatenate([rot.T @ qvel[i, :3], clean, scan]))
+    return np.stack(out)
+
+
+def _gravity_z(state: EnvState) -> np.ndarray:
+    """[N] z of the projected gravity (clean, from the critic obs): -1 upright, +1 upside down."""
+    return _np(state.obs["critic"][:, 5])
+
+
+def _assert_fresh_spawn(sim: Sim, state: EnvState, levels, cols, envs=slice(None)):
+    """`state[envs]` is a new episode standing upright at the centre of tile (levels, cols)."""
+    env, info = sim.env, state.info
+    np.testing.assert_array_equal(_np(info.step)[envs], 0)
+    np.testing.assert_array_equal(_np(info.level)[envs], levels)
+    np.testing.assert_array_equal(_np(info.col)[envs], cols)
+    np.testing.assert_array_equal(_np(info.last_action)[envs], 0.0)
+    np.testing.assert_array_equal(_np(info.episode_return)[envs], 0.0)
+    qpos = _np(state.data.qpos)[envs]
+    centres = _np(env.terrain.tile_centers)[np.asarray(levels), np.asarray(cols)]
+    jitter = sim.cfg.terrain.spawn_jitter
+    assert np.all(np.abs(qpos[:, :2] - centres[:, :2]) <= jitter + 1e-5), (qpos[:, :2], centres)
+    np.testing.assert_allclose(_np(info.origin)[envs][:, :2], qpos[:, :2], atol=1e-6)
+    ground = height_at(env.grid.heights, env.grid.origin_xy, env.grid.resolution, qpos[:, :2])
+    np.testing.assert_allclose(qpos[:, 2], ground + sim.robot.init_base_height, atol=1e-4)
+    np.testing.assert_allclose(qpos[:, 4:6], 0.0, atol=1e-6)  # a yaw-only orientation: upright
+    np.testing.assert_allclose(_gravity_z(state)[envs], -1.0, atol=1e-5)
+
+
+# ====================================================================================== 1. shapes
+GO1_SIZES = {"policy": 47, "critic": 47 + 3 + 187, "height_scan": 187, "target": 3 + 47 + 187, "nj": 12}
+G1_SIZES = {"policy": 50, "critic": 50 + 3 + 54, "height_scan": 54, "target": 3 + 50 + 54, "nj": 13}
+
+
+def _assert_state_shapes(state, sizes):
+    """Every array of a batched EnvState has its documented shape and dtype."""
+    assert set(state.obs) == {"policy", "critic", "height_scan"}
+    for k in ("policy", "critic", "height_scan"):
+        assert state.obs[k].shape == (N, sizes[k]), (k, state.obs[k].shape)
+        assert state.obs[k].dtype == jnp.float32, (k, state.obs[k].dtype)
+    assert state.target.shape == (N, sizes["target"]) and state.target.dtype == jnp.float32
+    assert state.reward.shape == (N,) and state.reward.dtype == jnp.float32
+    for flag in (state.terminated, state.truncated):
+        assert flag.shape == (N,) and flag.dtype == jnp.bool_
+    assert set(state.metrics) == set(METRIC_KEYS)
+    for k, v in state.metrics.items():
+        assert v.shape == (N,) and v.dtype == jnp.float32, (k, v.shape, v.dtype)
+    info = state.info
+    for k in ("step", "level", "col", "command_steps_left", "push_steps_left", "force_steps_left"):
+        assert getattr(info, k).shape == (N,) and getattr(info, k).dtype == jnp.int32, k
+    assert info.command.shape == (N, 3) and info.last_action.shape == (N, sizes["nj"])
+
+
+def test_metric_keys_cover_every_reward_term():
+    """METRIC_KEYS logs each of the 19 reward terms plus the episode statistics."""
+    assert len(REWARD_TERMS) == 19
+    assert [k for k in METRIC_KEYS if k.startswith("reward/")] == [f"reward/{t}" for t in REWARD_TERMS]
+    assert {"episode/return", "episode/length", "episode/terminated", "episode/truncated"} <= set(METRIC_KEYS)
+
+
+def test_go1_sizes(sim):
+    """Go1: policy 47, critic 47 + 3 + 187, scan 187 (17 x 11), target 3 + 47 + 187 = 237."""
+    env = sim.env
+    assert env.observation_size == {k: GO1_SIZES[k] for k in ("policy", "critic", "height_scan")}
+    assert env.target_dims == {"velocity": 3, "observation": 47, "height_scan": 187}
+    assert sum(env.target_dims.values()) == GO1_SIZES["target"]
+    assert env.action_size == 12
+
+
+def test_go1_state_shapes_after_reset_and_step(sim):
+    """Reset and step states have every observation, flag, metric and info field in shape."""
+    s0 = sim.reset_on(0, 0, np.arange(N))
+    _assert_state_shapes(s0, GO1_SIZES)
+    s1 = sim.step(s0, sim.zeros())
+    _assert_state_shapes(s1, GO1_SIZES)
+
+
+def test_g1_shapes_without_compiling():
+    """G1 (13 joints, 9 x 6 scan): policy 50, target 107; reset and step shapes by eval_shape."""
+    env = LocomotionEnv(get_robot("g1"), preset("g1", name="smoke").env)
+    assert env.observation_size == {k: G1_SIZES[k] for k in ("policy", "critic", "height_scan")}
+    assert sum(env.target_dims.values()) == G1_SIZES["target"] == 107
+    s0 = jax.eval_shape(jax.vmap(env.reset), jax.random.split(jax.random.PRNGKey(0), N))
+    _assert_state_shapes(s0, G1_SIZES)
+    s1 = jax.eval_shape(jax.vmap(env.step), s0, jax.ShapeDtypeStruct((N, 13), jnp.float32))
+    _assert_state_shapes(s1, G1_SIZES)
+
+
+# ====================================================================================== 2. no NaN
+def test_no_nan_over_100_random_steps_on_every_terrain_type(sim):
+    """8 envs on the hardest level of columns covering all 5 terrain types, 100 steps of N(0, 1)
+    actions (falls and auto-resets included): obs, reward, target and physics stay finite, no
+    termination is caused by a non-finite physics state, and robots stay on their columns."""
+    env = sim.env
+    cols = _cols_covering_all_types(env.grid.col_types, N)
+    assert set(env.grid.col_types[cols]) == set(range(len(TERRAIN_TYPES)))
+    state = sim.reset_on(1, sim.top_level, cols)
+    actions = jax.random.normal(jax.random.PRNGKey(1), (100, N, sim.nj), jnp.float32)
+    dones = 0
+    for t, state in enumerate(sim.rollout(state, 100, actions)):
+        leaves = [*state.obs.values(), state.reward, state.target, state.data.qpos, state.data.qvel,
+                  *state.metrics.values()]
+        assert all(bool(jnp.isfinite(x).all()) for x in leaves), f"non-finite value at step {t}"
+        # a NaN physics state terminates with every weighted term zeroed; a real fall has the penalty
+        nan_done = state.terminated & (state.metrics["reward/terminated"] == 0)
+        assert not bool(nan_done.any()), f"physics went non-finite at step {t}"
+        np.testing.assert_array_equal(_np(state.info.col), cols)
+        assert bool(((state.info.level >= 0) & (state.info.level <= sim.top_level)).all())
+        dones += int(state.done.sum())
+    assert dones > 0, "random actions on the hardest tiles should make some robots fall (resets exercised)"
+
+
+# ====================================================================================== 3. termination
+def test_tipped_over_robot_terminates_and_respawns_on_its_new_tile(sim):
+    """An upside-down robot terminates (not truncates), pays w_terminated * dt, and comes back as a
+    fresh episode, upright at the centre of its (demoted) tile with new domain parameters."""
+    cfg, env = sim.cfg, sim.env
+    levels = np.array([0, 1, 2, 3, 0, 1, 2, 3])
+    cols = np.arange(N)
+    s = sim.standing(2, levels, cols, command=(1.0, 0.0, 0.0))  # commanded 20 m, walks ~0 m
+    out = sim.step(_set_qpos(s, slice(3, 7), UPSIDE_DOWN), sim.zeros())
+
+    assert bool(out.terminated.all()) and not bool(out.truncated.any())
+    penalty = cfg.rewards.terminated * env.dt
+    assert penalty < 0
+    np.testing.assert_allclose(_np(out.metrics["reward/terminated"]), penalty, rtol=1e-6)
+    rest = sum(_np(out.metrics[f"reward/{k}"]) for k in REWARD_TERMS if k != "terminated")
+    np.testing.assert_allclose(_np(out.reward), np.maximum(rest, 0.0) + penalty, atol=1e-5)
+    np.testing.assert_array_equal(_np(out.metrics["episode/terminated"]), 1.0)
+    np.testing.assert_array_equal(_np(out.metrics["episode/truncated"]), 0.0)
+    np.testing.assert_array_equal(_np(out.metrics["episode/length"]), 1.0)
+    np.testing.assert_allclose(_np(out.metrics["episode/return"]), _np(out.reward), rtol=1e-6)
+
+    demoted = np.maximum(levels - 1, 0)  # walked < half the commanded distance: down one, floor 0
+    _assert_fresh_spawn(sim, out, demoted, cols)
+    assert not np.any(_np(out.info.domain.kp) == _np(s.info.domain.kp)), "no new domain drawn at reset"
+
+
+# ====================================================================================== 4. truncation
+def test_time_limit_truncates_and_resets(sim):
+    """At the last step of the episode a standing robot is truncated (not terminated) and
+    restarted; with a zero command and ~0 m walked its level is kept. Others just count on."""
+    levels, cols = 1, np.arange(N)
+    last = sim.env._episode_steps - 1
+    s = sim.standing(4, levels, cols)
+    s = _set_info(s, step=np.where(np.arange(N) < HALF, last, 0))
+    out = sim.step(s, sim.zeros())
+
+    timed_out = np.arange(N) < HALF
+    np.testing.assert_array_equal(_np(out.truncated), timed_out)
+    assert not bool(out.terminated.any())
+    np.testing.assert_array_equal(_np(out.metrics["episode/length"]), np.where(timed_out, last + 1, 0))
+    np.testing.assert_array_equal(_np(out.info.step), np.where(timed_out, 0, 1))
+    _assert_fresh_spawn(sim, out, levels, cols[:HALF], envs=slice(0, HALF))
+
+
+# ====================================================================================== 5. target
+def test_target_is_the_next_states_clean_features(sim):
+    """For envs that did not reset, target = [v_b, clean policy obs, height scan] of the returned
+    state (recomputed on the host from its qpos / qvel / info); the critic obs holds the same clean
+    features, while the policy obs is noisy (within the configured noise widths)."""
+    s = sim.standing(5, 0, np.arange(N), command=(0.6, -0.3, 0.4))
+    actions = 0.5 * jax.random.normal(jax.random.PRNGKey(5), (5, N, sim.nj), jnp.float32)
+    for out in sim.rollout(s, 5, actions):  # moving joints, non-zero last action
+        pass
+    assert not bool(out.done.any())
+    target = _np(out.target)
+    np.testing.assert_allclose(target, _features_np(sim, out), rtol=1e-4, atol=1e-4)
+
+    o, p, h0, nc = 47, 187, sim.robot.init_base_height, sim.cfg.noise
+    critic = _np(out.obs["critic"])
+    np.testing.assert_allclose(critic[:, :o], target[:, 3:3 + o], atol=1e-6)
+    np.testing.assert_allclose(critic[:, o:o + 3], target[:, :3] * nc.scale_lin_vel, atol=1e-5)
+    np.testing.assert_allclose(critic[:, o + 3:], (target[:, 3 + o:] + h0) * nc.scale_height, atol=1e-5)
+    np.testing.assert_allclose(_np(out.obs["height_scan"]), critic[:, o + 3:], atol=1e-6)
+    assert target.shape[1] == 3 + o + p
+
+    noise = _np(out.obs["policy"]) - target[:, 3:3 + o]
+    width = _np(sim.env._noise)
+    assert np.all(np.abs(noise) <= width + 1e-5)
+    assert np.abs(noise).max() > 0.1 * width.max(), "noise level 1 but the policy obs is clean"
+
+
+def test_target_of_a_reset_env_is_its_pre_reset_transition(sim):
+    """Twins (identical states) differ only in the step counter; the one at the time limit resets.
+    Its target equals its twin's (the transition, not the new episode), while its new obs does not;
+    a fall's target shows the robot upside down while the respawned obs is upright."""
+    s = _twins(sim.standing(6, 2, np.arange(N), command=(0.5, 0.0, 0.0)))
+    s = _set_info(s, step=np.where(np.arange(N) < HALF, sim.env._episode_steps - 1, 10))
+    out = sim.step(s, sim.zeros())
+    np.testing.assert_array_equal(_np(out.truncated), np.arange(N) < HALF)
+    target = _np(out.target)
+    np.testing.assert_allclose(target[:HALF], target[HALF:], atol=1e-5)
+    critic = _np(out.obs["critic"])
+    assert np.abs(critic[:HALF, :47] - target[:HALF, 3:50]).max() > 1e-2, "target of a reset env is the new obs"
+    np.testing.assert_allclose(critic[HALF:, :47], target[HALF:, 3:50], atol=1e-6)
+
+    fell = sim.step(_set_qpos(s, slice(3, 7), UPSIDE_DOWN, envs=slice(0, HALF)), sim.zeros())
+    assert bool(fell.terminated[:HALF].all()) and not bool(fell.done[HALF:].any())
+    gravity_z = _np(fell.target)[:, 3 + 5]  # clean obs [3:6] is the projected gravity
+    assert np.all(gravity_z[:HALF] > 0.9), gravity_z  # target: still upside down
+    assert np.all(_gravity_z(fell)[:HALF] < -0.99)  # obs: respawned upright
+
+
+# ====================================================================================== 6. rewards
+NJ, NF = 12, 4
+P = RewardConfig()
+STANCE, SWING = 0, 2  # desired contact (1, 1, 0, 0): feet 0, 1 in stance, 2, 3 in swing
+
+
+def _ctx(**kw) -> RewardContext:
+    """A Go1-sized context of a robot tracking its command perfectly, feet resting, mid-range joints."""
+    base = dict(
+        command=jnp.array([0.5, -0.2, 0.3]), lin_vel=jnp.array([0.5, -0.2, 0.0]),
+        ang_vel=jnp.array([0.0, 0.0, 0.3]), gravity=jnp.array([0.0, 0.0, -1.0]),
+        joint_pos=jnp.zeros(NJ), joint_vel=jnp.zeros(NJ), last_joint_vel=jnp.zeros(NJ),
+        joint_limits=jnp.tile(jnp.array([-1.0, 1.0]), (NJ, 1)), torques=jnp.zeros(NJ),
+        action=jnp.zeros(NJ), last_action=jnp.zeros(NJ), foot_force=jnp.zeros((NF, 3)),
+        foot_vel=jnp.zeros((NF, 3)), foot_height=jnp.full(NF, 0.2), foot_gravity=jnp.tile(jnp.array([0.0, 0.0, -1.0]), (NF, 1)),
+        feet_lateral=jnp.array([0.25, 0.25]), desired_contact=jnp.array([1.0, 1.0, 0.0, 0.0]),
+        terminated=jnp.array(False),
+    )
+    base.update({k: jnp.asarray(v, jnp.float32) if k != "terminated" else jnp.asarray(v) for k, v in kw.items()})
+    return RewardContext(**base)
+
+
+def _term(name, **kw) -> float:
+    return float(TERMS[name](_ctx(**kw), P))
+
+
+def _feet(pairs, shape=(NF, 3)):
+    """[NF, 3] zeros with each (foot row, value) of `pairs` set."""
+    a = np.zeros(shape, np.float32)
+    for row, value in pairs:
+        a[row] = value
+    return a
+
+
+def test_tracking_terms_peak_at_the_command():
+    """exp(-err^2 / sigma): 1 exactly on the command, strictly decreasing with the error, symmetric;
+    the linear term ignores v_z, the angular one ignores roll / pitch rates."""
+    assert _term("tracking_lin_vel") == pytest.approx(1.0)
+    lin = [_term("tracking_lin_vel", lin_vel=[0.5 + e, -0.2, 0.0]) for e in (0.0, 0.1, 0.3, 0.6, 1.0)]
+    assert all(a > b for a, b in zip(lin, lin[1:])) and lin[-1] > 0
+    assert _term("tracking_lin_vel", lin_vel=[0.2, -0.2, 0.0]) == pytest.approx(lin[2])
+    assert _term("tracking_lin_vel", lin_vel=[0.5, -0.2, 0.7]) == pytest.approx(1.0)
+    assert _term("tracking_lin_vel", lin_vel=[0.5, 0.1, 0.0]) == pytest.approx(lin[2])
+    assert _term("tracking_ang_vel") == pytest.approx(1.0)
+    ang = [_term("tracking_ang_vel", ang_vel=[0.0, 0.0, 0.3 + e]) for e in (0.0, 0.1, 0.3, 0.6, 1.0)]
+    assert all(a > b for a, b in zip(ang, ang[1:])) and ang[-1] > 0
+    assert _term("tracking_ang_vel", ang_vel=[0.0, 0.0, 0.0]) == pytest.approx(ang[2])
+    assert _term("tracking_ang_vel", ang_vel=[0.8, -0.5, 0.3]) == pytest.approx(1.0)
+
+
+def test_gait_terms_penalise_force_in_swing_and_motion_in_stance():
+    """feet_swing_force: 0 without force, grows with a swing foot's vertical force, ignores stance
+    feet. feet_stance_velocity: 0 for still stance feet, grows with their planar speed, ignores
+    swing feet and vertical motion."""
+    assert _term("feet_swing_force") == 0.0
+    swing = [_term("feet_swing_force", foot_force=_feet([(SWING, [0, 0, f])])) for f in (5.0, 10.0, 30.0)]
+    assert 0 < swing[0] < swing[1] < swing[2] <= 1
+    assert _term("feet_swing_force", foot_force=_feet([(STANCE, [0, 0, 60.0])])) == 0.0
+    assert _term("feet_stance_velocity") == 0.0
+    stance = [_term("feet_stance_velocity", foot_vel=_feet([(STANCE, [v, 0, 0])])) for v in (0.2, 0.5, 1.0)]
+    assert 0 < stance[0] < stance[1] < stance[2] <= 1
+    assert _term("feet_stance_velocity", foot_vel=_feet([(SWING, [1.0, 1.0, 0])])) == 0.0
+    assert _term("feet_stance_velocity", foot_vel=_feet([(STANCE, [0, 0, 1.0])])) == 0.0
+
+
+def test_foot_terms():
+    """feet_height: a swing foot below 0.1 m costs (0.1 - h)^2, above it or in stance nothing.
+    feet_stumble: 1 when a foot's horizontal force dominates. feet_distance: 0 with the feet apart,
+    growing as they close in. feet_force: 0 under the limit, the excess above it. feet_slide: only
+    for feet in contact."""
+    low = np.full(NF, 0.2, np.float32)
+    low[SWING] = 0.04
+    assert _term("feet_height", foot_height=low) == pytest.approx((P.feet_height_target - 0.04) ** 2)
+    assert _term("feet_height", foot_height=np.full(NF, 0.15)) == 0.0
+    stance_low = np.full(NF, 0.2, np.float32)
+    stance_low[STANCE] = 0.0
+    assert _term("feet_height", foot_height=stance_low) == 0.0
+
+    assert _term("feet_stumble", foot_force=_feet([(1, [30.0, 5.0, 1.0])])) == 1.0
+    assert _term("feet_stumble", foot_force=_feet([(1, [3.0, 0.0, 30.0])])) == 0.0
+
+    assert _term("feet_distance", feet_lateral=[0.25, 0.30]) == 0.0
+    close = [_term("feet_distance", feet_lateral=[d, 0.25]) for d in (0.12, 0.05, -0.05)]
+    assert 0 < close[0] < close[1] < close[2]
+
+    assert _term("feet_force", foot_force=_feet([(0, [0, 0, 90.0]), (1, [0, 0, 99.0])])) == 0.0
+    assert _term("feet_force", foot_force=_feet([(0, [0, 0, 150.0])])) == pytest.approx(50.0)
+
+    moving = _feet([(0, [0.5, 0.0, 0.0]), (2, [0.5, 0.0, 0.0])])
+    assert _term("feet_slide", foot_vel=moving) == 0.0  # no foot in contact
+    assert _term("feet_slide", foot_vel=moving, foot_force=_feet([(0, [0, 0, 40.0])])) == pytest.approx(0.25)
+
+
+def test_joint_and_body_terms():
+    """joint_pos_limits: 0 inside the soft range, the overshoot outside; orientation, vertical
+    speed, action rate, joint acceleration are 0 at rest and grow with their error."""
+    assert _term("joint_pos_limits", joint_pos=np.full(NJ, 0.9)) == 0.0
+    q = np.zeros(NJ, np.float32)
+    q[0], q[1] = 1.1, -1.3
+    assert _term("joint_pos_limits", joint_pos=q) == pytest.approx(0.4, abs=1e-6)
+    for name, kw in [("flat_orientation", dict(gravity=[0.3, 0.0, -0.95])), ("lin_vel_z", dict(lin_vel=[0.5, -0.2, 0.4])),
+                     ("ang_vel_xy", dict(ang_vel=[0.5, 0.2, 0.3])), ("action_rate", dict(action=np.ones(NJ))),
+                     ("joint_acc", dict(joint_vel=np.ones(NJ))), ("torques", dict(torques=np.ones(NJ)))]:
+        assert _term(name) == 0.0, name
+        assert _term(name, **kw) > 0.0, name
+    assert _term("joint_acc", joint_vel=np.ones(NJ)) == pytest.approx(NJ / 0.02 ** 2, rel=1e-5)
+
+
+def test_penalty_terms_are_non_negative_and_weights_carry_the_sign():
+    """On random contexts every term is >= 0 and the tracking kernels lie in (0, 1]; the reward
+    table has positive weights exactly for the two tracking terms (signs live in the weights)."""
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        c = _ctx(command=rng.uniform(-1, 1, 3), lin_vel=rng.normal(size=3), ang_vel=rng.normal(size=3),
+                 gravity=rng.normal(size=3), joint_pos=rng.normal(size=NJ), joint_vel=rng.normal(size=NJ) * 5,
+                 last_joint_vel=rng.normal(size=NJ) * 5, torques=rng.normal(size=NJ) * 10,
+                 action=rng.normal(size=NJ), last_action=rng.normal(size=NJ),
+                 foot_force=rng.normal(size=(NF, 3)) * 80, foot_vel=rng.normal(size=(NF, 3)),
+                 foot_height=rng.uniform(-0.05, 0.3, NF), foot_gravity=rng.normal(size=(NF, 3)),
+                 feet_lateral=rng.uniform(-0.1, 0.4, 2), desired_contact=rng.uniform(0, 1, NF),
+                 terminated=bool(rng.integers(2)))
+        terms = {k: float(v) for k, v in compute_terms(c, P).items()}
+        assert all(v >= 0.0 for v in terms.values()), terms
+        assert 0 < terms["tracking_lin_vel"] <= 1 and 0 < terms["tracking_ang_vel"] <= 1
+    weights = preset("go1").env.rewards.weights()
+    assert {k for k, w in weights.items() if w > 0} == {"tracking_lin_vel", "tracking_ang_vel"}
+    assert all(w <= 0 for k, w in weights.items() if not k.startswith("tracking"))
+
+
+def test_compute_terms_and_total_reward():
+    """compute_terms returns the 19 terms in table order; total_reward scales every weight by dt,
+    clips the sum of the non-termination terms at 0 and adds the termination penalty outside it."""
+    terms = compute_terms(_ctx(), P)
+    assert tuple(terms) == REWARD_TERMS
+    dt, w = 0.02, P.weights()
+    reward, weighted = total_reward(terms, P, dt)
+    for k in REWARD_TERMS:
+        np.testing.assert_allclose(float(weighted[k]), w[k] * float(terms[k]) * dt, rtol=1e-6)
+    np.testing.assert_allclose(float(reward), (w["tracking_lin_vel"] + w["tracking_ang_vel"]) * dt, rtol=1e-5)
+
+    bad = {k: jnp.asarray(0.0) for k in REWARD_TERMS} | {"torques": jnp.asarray(1e6), "terminated": jnp.asarray(1.0)}
+    reward, _ = total_reward(bad, P, dt)
+    assert float(reward) == pytest.approx(P.terminated * dt)  # the torque cost is clipped at 0, the fall is not
+    reward, _ = total_reward(bad, dataclasses.replace(P, only_positive_total=False), dt)
+    assert float(reward) == pytest.approx((P.torques * 1e6 + P.terminated) * dt)
+    reward, _ = total_reward({k: jnp.asarray(0.0) for k in REWARD_TERMS} | {"torques": jnp.asarray(1e6)}, P, dt)
+    assert float(reward) == 0.0
+
+
+# ====================================================================================== 7. compile once
+def test_step_compiles_once(sim):
+    """The shared jitted step is traced once in the whole module: fresh, stepped and auto-reset
+    states all have the same avals (shape, dtype, weak type), so training never recompiles."""
+    s0 = sim.reset_on(7, 0, np.arange(N))
+    s1 = sim.step(s0, sim.zeros())
+    s2 = sim.step(_set_qpos(s1, slice(3, 7), UPSIDE_DOWN), sim.zeros())  # every env resets
+    assert bool(s2.terminated.all())
+    s3 = sim.step(s2, sim.zeros())
+    avals = [jax.tree.map(jax.typeof, s) for s in (s0, s1, s2, s3)]
+    for a in avals[1:]:
+        assert jax.tree.leaves(a) == jax.tree.leaves(avals[0])
+    assert len(STEP_TRACES) == 1, f"step traced {len(STEP_TRACES)} times"
+    if hasattr(sim.step, "_cache_size"):
+        assert sim.step._cache_size() == 1
+
+
+# ====================================================================================== 8. bad input
+def test_unknown_robot_names_the_known_ones():
+    with pytest.raises(ValueError, match="nope.*go1") as e:
+        get_robot("nope")
+    assert "g1" in str(e.value)
+
+
+@pytest.mark.parametrize("override, field", [
+    ("env.num_envs=0", "env.num_envs"),
+    ("env.terrain.tread_range=(0,0.3)", "env.terrain.tread_range"),
+    ("env.terrain.num_levels=0", "env.terrain.num_levels"),
+    ("env.terrain.proportions=(0.5,0.5,0.5,0,0)", "env.terrain.proportions"),
+    ("ppo.num_minibatches=3", "ppo.num_minibatches"),
+])
+def test_validate_names_the_bad_field(override, field):
+    cfg = preset("go1", name="smoke")
+    validate(cfg)
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        validate(apply_overrides(cfg, [override]))
+
+
+def test_unknown_override_lists_known_fields():
+    with pytest.raises(ValueError, match="nope") as e:
+        apply_overrides(preset("go1", name="smoke"), ["env.nope=1"])
+    assert all(f in str(e.value) for f in ("num_envs", "terrain", "rewards"))
+
+
+def test_env_refuses_the_warp_impl():
+    cfg = apply_overrides(preset("go1", name="smoke"), ["env.physics.impl=warp"]).env
+    with pytest.raises(ValueError, match="impl"):
+        LocomotionEnv(get_robot("go1"), cfg)
+
+
+# ====================================================================================== 9. randomisation
+def test_sample_domain_differs_between_keys_within_ranges(sim):
+    """Two keys give different foot friction, masses, gains; every factor lies in its range; the
+    inertia shares its body's mass factor; what is not randomised keeps its nominal value."""
+    em, r = sim.env.em, sim.cfg.randomization
+    nom = dr.nominal_domain(em, r)
+    d1, d2 = (dr.sample_domain(jax.random.PRNGKey(k), em, r) for k in (1, 2))
+    feet, dof = em.foot_geoms, em.dof_adr
+    heavy = _np(nom.body_mass) > 0
+    for d in (d1, d2):
+        mu = _np(d.geom_friction)[feet, 0]
+        assert np.all(mu == mu[0]) and min(r.friction[0], r.dynamic_friction[0]) <= mu[0] <= r.friction[1]
+        others = np.setdiff1d(np.arange(em.mj_model.ngeom), feet)
+        np.testing.assert_array_equal(_np(d.geom_friction)[others], _np(nom.geom_friction)[others])
+        mass = _np(d.body_mass)[heavy] / _np(nom.body_mass)[heavy]
+        assert np.all((mass >= r.mass_factor[0]) & (mass <= r.mass_factor[1]))
+        np.testing.assert_allclose(_np(d.body_inertia)[heavy] / _np(nom.body_inertia)[heavy], mass[:, None] * np.ones(3),
+                                   rtol=1e-5)
+        for name, (lo, hi) in [("kp", r.kp_factor), ("kd", r.kd_factor), ("joint_friction", r.joint_friction_factor)]:
+            f = _np(getattr(d, name)) / _np(getattr(nom, name))
+            assert np.all((f >= lo * (1 - 1e-5)) & (f <= hi * (1 + 1e-5))), name
+        arm = _np(d.dof_armature)[dof] / _np(nom.dof_armature)[dof]
+        assert np.all((arm >= r.armature_factor[0] * (1 - 1e-5)) & (arm <= r.armature_factor[1] * (1 + 1e-5)))
+        np.testing.assert_array_equal(_np(d.dof_armature)[:6], _np(nom.dof_armature)[:6])  # free joint
+    for name in ("body_mass", "kp", "kd", "joint_friction"):
+        assert not np.allclose(_np(getattr(d1, name)), _np(getattr(d2, name))), name
+    assert _np(d1.geom_friction)[feet[0], 0] != _np(d2.geom_friction)[feet[0], 0]
+
+
+def test_disabled_randomisation_gives_the_nominal_model(sim):
+    """enabled=False: sample_domain is the model's own masses / inertias, the robot's PD gains,
+    the default joint friction, and pushes are zero."""
+    em, r = sim.env.em, dataclasses.replace(sim.cfg.randomization, enabled=False)
+    d = dr.sample_domain(jax.random.PRNGKey(3), em, r)
+    jax.tree.map(np.testing.assert_array_equal, d, dr.nominal_domain(em, r))
+    np.testing.assert_allclose(_np(d.body_mass), em.mj_model.body_mass, rtol=1e-6)
+    np.testing.assert_allclose(_np(d.body_inertia), em.mj_model.body_inertia, rtol=1e-6)
+    np.testing.assert_array_equal(_np(d.kp), np.asarray(sim.robot.kp, np.float32))
+    np.testing.assert_array_equal(_np(d.kd), np.asarray(sim.robot.kd, np.float32))
+    np.testing.assert_allclose(_np(d.joint_friction), r.default_joint_friction)
+    kick, wrench = dr.sample_push(jax.random.PRNGKey(3), r)
+    assert not np.any(_np(kick)) and not np.any(_np(wrench))
+
+
+def test_resets_draw_a_domain_per_env(sim):
+    """Every env of a reset batch gets its own physical parameters."""
+    kp = _np(sim.reset_on(8, 0, np.arange(N)).info.domain.kp)
+    assert len({tuple(row) for row in kp}) == N
+
+
+def test_push_kicks_the_base_and_holds_a_wrench(sim):
+    """Twins: one with its push timer run out, one without. The pushed one's base velocity differs
+    after the step, its timer is redrawn in push_interval_s / dt and a wrench is held for
+    push_force_duration_s; the other's timer counts down by one and no wrench is held."""
+    env, r = sim.env, sim.cfg.randomization
+    s = _twins(sim.standing(9, 0, np.arange(N)))
+    s = _set_info(s, push_steps_left=np.where(np.arange(N) < HALF, 0, 1000))
+    out = sim.step(s, sim.zeros())
+    pushed = slice(0, HALF)
+    dv = _np(out.data.qvel)[:HALF, :2] - _np(out.data.qvel)[HALF:, :2]
+    assert np.all(np.linalg.norm(dv, axis=-1) > 0.05), dv
+    timer = _np(out.info.push_steps_left)
+    lo, hi = (round(t / env.dt) for t in r.push_interval_s)
+    assert np.all((timer[pushed] >= lo) & (timer[pushed] <= hi)), timer
+    np.testing.assert_array_equal(timer[HALF:], 999)
+    hold = env._force_steps
+    assert hold == round(r.push_force_duration_s / env.dt)
+    np.testing.assert_array_equal(_np(out.info.force_steps_left), np.where(np.arange(N) < HALF, hold - 1, 0))
+    wrench = _np(out.info.push_wrench)
+    assert np.all(np.abs(wrench[pushed]).max(-1) > 0) and np.all(np.abs(wrench[pushed]) <= r.push_force)
+    np.testing.assert_array_equal(wrench[HALF:], 0.0)
+
+    left = [_np(st.info.force_steps_left)[:HALF] for st in sim.rollout(out, hold)]
+    expected = [np.full(HALF, max(hold - 2 - t, 0)) for t in range(hold)]
+    np.testing.assert_array_equal(np.stack(left), np.stack(expected))
+
+
+# ====================================================================================== 10. curriculum
+def test_walking_far_promotes_and_respawns_on_the_harder_tile(sim):
+    """A robot truncated more than tile/2 from its spawn point goes up one level and respawns at
+    the centre of the harder tile of its column (past the top level: a random level)."""
+    levels = np.array([0, 1, 2, 0, 1, 2, 0, 3])
+    cols = np.arange(N)
+    s = sim.standing(10, levels, cols)
+    far = sim.cfg.terrain.tile_size / 2 + 0.3
+    origin = s.data.qpos[:, :3] - jnp.array([far, 0.0, 0.0])
+    s = _set_info(s, origin=origin, step=sim.env._episode_steps - 1)
+    out = sim.step(s, sim.zeros())
+    assert bool(out.truncated.all())
+    _assert_fresh_spawn(sim, out, levels[:-1] + 1, cols[:-1], envs=slice(0, N - 1))
+    assert 0 <= int(out.info.level[-1]) <= sim.top_level
+
+
+# ====================================================================================== 11. physics
+def _flat_level0(sim: Sim) -> bool:
+    g = sim.env.grid
+    x0 = g.origin_xy[0]
+    j = int(round((g.tile_size - x0) / g.resolution))  # columns of level 0 (x < tile_size)
+    return bool(np.all(g.heights[:, :j] == 0.0))
+
+
+def test_go1_stands_for_2s_with_zero_actions_on_flat_ground(sim):
+    """Nominal Go1, no pushes, zero actions on the (flat) level-0 tiles: 2 s without a fall, base
+    within 18 deg of upright and above 0.2 m, feet still, the four feet carrying the weight."""
+    assert _flat_level0(sim)
+    state = sim.standing(11, 0, np.arange(N))
+    gz, height = [], []
+    for state in sim.rollout(state, 100):
+        assert not bool(state.done.any())
+        gz.append(_gravity_z(state))
+        height.append(_np(state.data.qpos[:, 2]))
+    assert np.max(gz) < -0.95, np.max(gz, 0)
+    assert np.min(height[25:]) > 0.2, np.min(height, 0)
+    force = _np(jax.vmap(sim.env._foot_forces)(state.data))
+    weight = sim.env.em.total_mass * 9.81
+    np.testing.assert_allclose(force[..., 2].sum(-1), weight, rtol=0.1)
+    assert np.all(force[..., 2] > 5.0), force[..., 2]
+    _, foot_vel, _ = jax.vmap(sim.env._feet)(state.data)
+    assert np.abs(_np(foot_vel)).max() < 0.1

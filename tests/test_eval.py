@@ -1,0 +1,226 @@
+"""swaqjax.eval end to end on a tiny trained run: report structure, plots, video, determinism, errors.
+
+One tiny run is trained for the whole module (module-scoped fixture; CPU-sized: 2 iterations
+of 8 envs x 4 steps) and evaluated on level 0 with one 0.5 s episode per terrain type. The
+compiled rollout is reused by `evaluate` between calls on the same run, so only the first
+evaluation compiles.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import shutil
+from pathlib import Path
+from types import SimpleNamespace
+
+import flax.struct
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from swaqjax import config as C
+from swaqjax import eval as E
+from swaqjax.checkpoint import CheckpointError, write_config
+from swaqjax.train import train
+
+EVAL = dict(levels=[0], episodes_per_tile=1, max_seconds=0.5)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    cfg = C.apply_overrides(C.preset("go1", name="smoke"), [
+        "iterations=2", "chunk=2", "checkpoint_every=2",
+        "ppo.num_steps=4", "ppo.num_epochs=1", "ppo.num_minibatches=1",
+    ])
+    path = tmp_path_factory.mktemp("eval") / "run"
+    train(cfg, path, log=lambda *a, **k: None, progress_stream=io.StringIO())
+    yield path
+    E.clear_cache()
+
+
+@pytest.fixture(scope="module")
+def report(run_dir) -> dict:
+    return E.evaluate(run_dir, video=run_dir / "episode.mp4", **EVAL)
+
+
+def test_report_structure(report, run_dir):
+    on_disk = json.loads((run_dir / "eval.json").read_text())
+    assert on_disk["schema"] == E.SCHEMA and on_disk["checkpoint"] == 2
+    assert on_disk["robot"] == "go1" and on_disk["method"] == "swaq"
+    s = on_disk["settings"]
+    assert s["levels"] == [0] and s["episodes_per_tile"] == 1 and s["steps"] == 25
+    assert s["command"] == [0.5, 0.0, 0.0] and s["randomization"] is True
+    assert s["num_envs"] == len(C.TERRAIN_TYPES)
+
+    assert set(on_disk["results"]) == set(C.TERRAIN_TYPES)
+    for t in C.TERRAIN_TYPES:
+        tile = on_disk["results"][t]["0"]
+        assert tile["episodes"] == 1
+        assert 0.0 <= tile["success_rate"] <= 1.0 and 0.0 <= tile["fall_rate"] <= 1.0
+        assert tile["success_rate"] + tile["fall_rate"] <= 1.0
+        assert math.isfinite(tile["vx_error"]) and tile["vx_error"] >= 0.0
+        assert math.isfinite(tile["distance"]) and tile["distance"] >= 0.0
+        assert 0.0 < tile["time_s"] <= 0.5 + 1e-6
+        assert on_disk["summary"]["per_type"][t]["episodes"] == 1
+    assert on_disk["summary"]["overall"]["episodes"] == len(C.TERRAIN_TYPES)
+
+    tr = on_disk["training"]
+    assert tr["iterations_trained"] == 2 and tr["rows"] == 2
+    assert math.isfinite(tr["peak_mean_level"]) and math.isfinite(tr["vx_error_last100"])
+    assert "final_return" in tr and "peak_return" in tr  # None when no episode finished in 2 x 4 steps
+
+    c = on_disk["complexity"]
+    assert c["params_train"] > c["params_deploy"] > 0 and c["macs_deploy"] > 0 and c["params_critic"] > 0
+    d = on_disk["deployed_policy"]  # the deployed path ran on params without any decoder leaf
+    assert d["method"] == "policy" and d["deterministic"] is True
+    assert d["decoder_leaves_in_evaluated_params"] == 0 and d["decoder_params_removed"] > 0
+    assert d["params"] == c["params_deploy"] and d["matches_complexity"] is True
+
+    text = E.format_report(report)
+    assert all(t in text for t in C.TERRAIN_TYPES) and "deploy params" in text
+
+
+def test_plots_written(report, run_dir):
+    for name in ("curves.png", "losses.png", "rewards.png", "eval_success.png"):
+        assert (run_dir / name).stat().st_size > 0, name
+    assert str(run_dir / "eval_success.png") in report["plots"]
+
+
+def test_video_rendered_or_clear_error(report):
+    video = report["video"]
+    assert video["tile"] == "stairs_up:0" and video["frames"] >= 1
+    if "error" in video:  # no OpenGL here (e.g. MUJOCO_GL unset on a headless box): a message, not a crash
+        assert "MUJOCO_GL" in video["error"]
+    else:
+        path = Path(video["path"])
+        assert path.exists()
+        if video["writer"] == "png":
+            assert len(list(path.glob("frame_*.png"))) == video["frames"]
+
+
+def test_deterministic(report, run_dir):
+    again = E.evaluate(run_dir, write=False, **EVAL)
+    assert again["results"] == report["results"]
+    assert again["summary"] == report["summary"]
+    other = E.evaluate(run_dir, write=False, seed=1, **EVAL)  # the check above is not vacuous
+    assert other["results"] != report["results"]
+
+
+def test_missing_run_dir(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        E.evaluate(tmp_path / "nope", **EVAL)
+
+
+def test_run_without_checkpoints(tmp_path, run_dir):
+    empty = tmp_path / "fresh"
+    write_config(empty, json.loads((run_dir / "config.json").read_text()))
+    with pytest.raises(CheckpointError, match="no checkpoint in"):
+        E.evaluate(empty, **EVAL)
+    with pytest.raises(CheckpointError, match="no run config"):
+        E.evaluate(tmp_path, **EVAL)
+
+
+def test_missing_iteration_and_bad_levels(run_dir):
+    with pytest.raises(CheckpointError, match="available: 2"):
+        E.evaluate(run_dir, checkpoint=7, **EVAL)
+    with pytest.raises(ValueError, match="levels 0..3"):
+        E.evaluate(run_dir, levels=[9], episodes_per_tile=1, max_seconds=0.5)
+
+
+def test_corrupt_checkpoint(tmp_path, run_dir):
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    (copy / "checkpoints" / "2" / "state" / "manifest.ocdbt").write_bytes(b"not an ocdbt manifest" * 4)
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        E.evaluate(copy, **EVAL)
+
+
+def test_cli_errors_exit_2(tmp_path, capsys):
+    assert E.main(["--run", str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: run directory") and "Traceback" not in err
+    assert E.main(["--run", str(tmp_path)]) == 2
+    assert "no run config" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ first-episode bookkeeping
+# A fake env on a line (no physics): env (level, col) walks `0.15 * (col + 1)` m per step and
+# terminates at step `5 * level` (level 0: never); its tracking/vx_error metric is the step
+# number, NaN on the terminal step. After the auto-reset it walks 5 m per step, so anything
+# counted after the first episode would show.
+
+
+@flax.struct.dataclass
+class _Info:
+    origin: jax.Array
+    step: jax.Array
+    speed: jax.Array
+    fall_at: jax.Array
+
+
+@flax.struct.dataclass
+class _Data:
+    qpos: jax.Array
+
+
+@flax.struct.dataclass
+class _State:
+    data: _Data
+    obs: dict
+    info: _Info
+    terminated: jax.Array
+    truncated: jax.Array
+    metrics: dict
+
+
+class _LineEnv:
+    dt = 0.02
+    grid = SimpleNamespace(tile_size=2.0)  # success beyond 1 m
+
+    def reset_on(self, key, level, col):
+        origin = jnp.array([10.0 * col, 0.0, 0.0])
+        info = _Info(origin, jnp.int32(0), 0.15 * (col + 1.0), jnp.where(level > 0, 5 * level, 10**6))
+        return _State(_Data(origin), {"policy": jnp.zeros(2)}, info, jnp.bool_(False), jnp.bool_(False),
+                      {"tracking/vx_error": jnp.float32(0.0)})
+
+    def step(self, s, action):
+        step = s.info.step + 1
+        qpos = s.data.qpos + jnp.array([1.0, 0.0, 0.0]) * s.info.speed
+        term = step >= s.info.fall_at
+        vx = jnp.where(term, jnp.nan, step.astype(jnp.float32))
+        info = s.info.replace(step=jnp.where(term, 0, step), speed=jnp.where(term, 5.0, s.info.speed),
+                              fall_at=jnp.where(term, 10**6, s.info.fall_at))
+        return _State(_Data(jnp.where(term, s.info.origin, qpos)), s.obs, info, term, jnp.bool_(False),
+                      {"tracking/vx_error": vx})
+
+
+class _Actor:
+    def apply(self, params, carry, obs, first, method=None):
+        assert method == "policy"
+        return carry, SimpleNamespace(mean=jnp.zeros(obs.shape[:2] + (1,)))
+
+    def initialize_carry(self, n):
+        return ()
+
+
+def test_first_episode_bookkeeping():
+    run = jax.jit(E._make_rollout(_LineEnv(), _Actor(), SimpleNamespace(actor_inputs=("policy",)), 20))
+    levels = jnp.array([0, 1, 2, 1], jnp.int32)
+    cols = jnp.array([0, 0, 0, 5], jnp.int32)
+    stats, frames, alive = run({}, jax.random.split(jax.random.key(0), 4), levels, cols, jnp.int32(1))
+    st = {k: np.asarray(v) for k, v in stats._asdict().items()}
+    # never falls, crosses at step 7 | falls at 5 before crossing | crosses at 7, falls at 10 | crosses at 2, falls at 5
+    np.testing.assert_array_equal(st["success"], [True, False, True, True])
+    np.testing.assert_array_equal(st["fell"], [False, True, False, False])
+    np.testing.assert_array_equal(st["steps"], [20, 5, 10, 5])
+    np.testing.assert_array_equal(st["vx_steps"], [20, 4, 9, 4])  # the NaN terminal step left out
+    np.testing.assert_allclose(st["vx_error"] / st["vx_steps"], [10.5, 2.5, 5.0, 2.5])
+    np.testing.assert_allclose(st["distance"], [3.0, 0.6, 1.35, 3.6], rtol=1e-5)  # last step before the end
+    np.testing.assert_array_equal(st["alive"], [True, False, False, False])
+    assert frames.shape == (21, 3) and alive.shape == (21,)
+    np.testing.assert_array_equal(np.asarray(alive), [True] * 5 + [False] * 16)  # env 1 ends at step 5
+    tile = E._tile_stats(st, np.array([1, 2]), _LineEnv.dt)
+    assert tile["success_rate"] == 0.5 and tile["fall_rate"] == 0.5 and tile["vx_error"] == pytest.approx(3.75)
