@@ -168,8 +168,8 @@ def _find_checkpoint(run_dir: Path, cfg: C.TrainConfig, checkpoint: int | None) 
         if not steps:
             raise CheckpointError(
                 f"no checkpoint in {ckpt.directory}: the run has not saved one yet (a checkpoint is written every "
-                f"checkpoint_every = {cfg.checkpoint_every} iterations and at the end); train it first "
-                f"(python -m swaqjax.train --resume --run {run_dir}) or pass another --run")
+                f"checkpoint_every = {cfg.checkpoint_every} iterations and at the end, or on Ctrl-C); let the "
+                f"training (python -m swaqjax.train --run {run_dir} ...) reach one, or pass another --run")
         if checkpoint is None:
             return steps[-1]
         if int(checkpoint) not in steps:

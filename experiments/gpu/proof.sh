@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# One device call of the Go1 SWAQ proof: train (time-boxed, resuming a run left on the machine),
+# evaluate, optionally benchmark, and pack what comes back under $OUT (<= 8 files):
+#   results.tar (logs, metrics, config, eval.json, plots, bench JSON) and run.tar.partNN (checkpoint).
+#   TRAIN_MIN=7 EVAL=1 BENCH=0 bash experiments/gpu/proof.sh
+set -u
+mkdir -p runs/bench
+source experiments/gpu/setup.sh || exit 1
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee runs/gpu.txt
+RUN=${RUN:-go1_swaq_gpu}
+
+if [ "${TRAIN_MIN:-0}" != "0" ]; then
+  resume=""; [ -d "runs/$RUN/checkpoints" ] && resume="--resume"
+  python3 -m swaqjax.train --robot go1 --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
+    --set chunk=10 checkpoint_every=50 2>&1 | grep -v "Failed to import" | tee -a "runs/$RUN.train.log"
+fi
+if [ "${EVAL:-0}" = "1" ]; then
+  timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/go1_stairs.mp4" 2>&1 \
+    | grep -v "Failed to import" | tee "runs/$RUN.eval.log"
+fi
+if [ "${BENCH:-0}" = "1" ]; then
+  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot go1 --num-envs 4096 --json runs/bench/all_go1.json 2>&1 \
+    | grep -v "Failed to import" | tee runs/bench/all_go1.log
+fi
+if [ "${BENCH_G1:-0}" = "1" ]; then
+  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 --json runs/bench/all_g1.json 2>&1 \
+    | grep -v "Failed to import" | tee runs/bench/all_g1.log
+fi
+if [ "${BENCH_ENV:-0}" = "1" ]; then
+  for r in go1 g1; do
+    timeout "${BENCH_S:-300}" python3 -m swaqjax.bench env --robot $r --num-envs 1024 4096 8192 --json runs/bench/env_$r.json 2>&1 \
+      | grep -v "Failed to import" | tee runs/bench/env_$r.log
+  done
+fi
+files=$(cd runs && ls -d gpu.txt "$RUN"/*.json "$RUN"/*.jsonl "$RUN"/*.png "$RUN"/*.mp4 "$RUN".*.log bench 2>/dev/null)
+tar cf "$OUT/results.tar" -C runs $files
+[ -d "runs/$RUN/checkpoints" ] && [ "${PACK:-1}" = "1" ] && bash experiments/gpu/pack_run.sh "runs/$RUN" >/dev/null
+ls -la "$OUT"
