@@ -259,9 +259,14 @@ def make_env(cfg: C.TrainConfig):
     return _ENVS[key]
 
 
+_RESETS: dict[int, Any] = {}
+
+
 def _reset_batch(env, n: int, seed: int):
     """N reset envs (robots standing on their spawn tiles), each leaf in its own buffer."""
-    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.key(seed), n))
+    if id(env) not in _RESETS:  # one jit per env, so each N compiles once in this process
+        _RESETS[id(env)] = jax.jit(jax.vmap(env.reset))
+    state = _RESETS[id(env)](jax.random.split(jax.random.key(seed), n))
     return _fresh(jax.block_until_ready(state))
 
 
@@ -443,7 +448,7 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
     what = f"train {cfg.robot}/{cfg.method} N={n} T={t} iterations={it} devices={len(devices)}"
     log(f"{what}: building the trainer")
     tr = build_trainer(cfg, devices=devices)
-    ts = place(tr, init_state(tr, jax.random.key(cfg.seed)))
+    ts = place(tr, jax.jit(lambda key: init_state(tr, key))(jax.random.key(cfg.seed)))  # one compile, not eager
     out, (ts,), timing, compiled = measure(make_chunk_fn(tr, it), (ts,), reps,
                                              carry=lambda o: o[0], what=what)
     metrics = jax.device_get(out[1])

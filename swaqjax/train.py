@@ -62,7 +62,7 @@ def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = Non
     devices = list(devices if devices is not None else jax.devices())
     if cfg.env.num_envs % len(devices):
         raise ValueError(f"config env.num_envs = {cfg.env.num_envs} must be a multiple of the "
-                         f"{len(devices)} local devices it is sharded over")
+                         f"{len(devices)} devices it is sharded over")
     robot, method = get_robot(cfg.robot), get_method(cfg.method)
     env = LocomotionEnv(robot, cfg.env)
     dims = env.target_dims
@@ -108,12 +108,21 @@ def init_state(tr: Trainer, key: jax.Array) -> TrainState:
 
 
 def shardings(tr: Trainer, ts: TrainState) -> TrainState:
-    """Per-leaf shardings: env-batched leaves split over the `envs` axis, the rest replicated."""
+    """Per-leaf shardings: env-batched leaves split over the `envs` axis, the rest replicated.
+
+    Zero-size leaves (the unused mjx.Data fields, e.g. `act` [N, 0]) are replicated: XLA returns
+    them replicated whatever they came in as, and a chunk whose output shardings differ from its
+    input shardings is compiled a second time when the next chunk is called with its output.
+    """
     env_axis = NamedSharding(tr.mesh, PartitionSpec("envs"))
     replicated = NamedSharding(tr.mesh, PartitionSpec())
     batched = {"env_state", "actor_carry", "critic_carry", "is_first"}
+
+    def leaf(x, split: bool):
+        return env_axis if split and math.prod(x.shape) else replicated
+
     return TrainState(**{
-        f.name: jax.tree.map(lambda _: env_axis if f.name in batched else replicated, getattr(ts, f.name))
+        f.name: jax.tree.map(partial(leaf, split=f.name in batched), getattr(ts, f.name))
         for f in dataclasses.fields(ts)
     })
 
@@ -179,7 +188,9 @@ def make_chunk_fn(tr: Trainer, length: int):
     """A jitted `ts -> (ts, metrics [length])` running `length` iterations in one `lax.scan`."""
 
     def chunk(ts: TrainState):
-        return jax.lax.scan(lambda s, _: iteration(tr, s), ts, None, length=length)
+        ts, metrics = jax.lax.scan(lambda s, _: iteration(tr, s), ts, None, length=length)
+        # the output state keeps the input's shardings (see `shardings`): else the next call recompiles
+        return jax.lax.with_sharding_constraint(ts, shardings(tr, ts)), metrics
 
     return jax.jit(chunk, donate_argnums=0)
 

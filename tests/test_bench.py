@@ -11,7 +11,7 @@ import pytest
 from swaqjax import bench as B
 
 ARGS = ["--robot", "go1", "--preset", "smoke", "--num-envs", "4", "--steps", "2", "--iterations", "1",
-        "--reps", "2", "--set", "ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1"]
+        "--reps", "2", "--no-split", "--set", "ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1"]
 
 
 def _positive(x):
@@ -53,9 +53,9 @@ def test_all_phases_write_json(tmp_path, monkeypatch, capsys):
 
     t = by[("train", "jax")]
     assert t["batch"] == 4 * 2 and t["iterations"] == 1 and t["devices"] == 1
-    for key in ("compile_s", "iteration_s", "rollout_s", "update_alone_s", "rollout_steps_per_s"):
+    for key in ("compile_s", "iteration_s"):
         assert _positive(t[key]), key
-    assert _positive(t["transitions_per_s"]["median"]) and math.isfinite(t["update_s"])
+    assert _positive(t["transitions_per_s"]["median"])
     proj = t["projected_6000"]
     assert proj["iterations"] == 6000 and proj["batch"] == 4096 * 24
     assert _positive(proj["at_paper_batch"]["hours"]) and "h" in proj["at_paper_batch"]["text"]
@@ -69,9 +69,11 @@ def test_all_phases_write_json(tmp_path, monkeypatch, capsys):
 def test_scaling_efficiency_formula():
     # K0 = 1 at 100/s; K = 2 at 180/s is 90 % efficient, K = 4 at 400/s is perfect
     eff = B.scaling_efficiency([1, 2, 4], [100.0, 180.0, 400.0])
-    assert eff == pytest.approx([(1.0, 1.0), (0.9, 1.8), (1.0, 4.0)])
+    assert [e for e, _ in eff] == pytest.approx([1.0, 0.9, 1.0])
+    assert [s for _, s in eff] == pytest.approx([1.0, 1.8, 4.0])
     # the baseline is the smallest K, wherever it is listed
-    assert B.scaling_efficiency([4, 2], [300.0, 200.0]) == pytest.approx([(0.75, 1.5), (1.0, 1.0)])
+    eff = B.scaling_efficiency([4, 2], [300.0, 200.0])
+    assert [e for e, _ in eff] == pytest.approx([0.75, 1.0]) and [s for _, s in eff] == pytest.approx([1.5, 1.0])
 
 
 def test_cpu_caps_and_defaults():

@@ -52,6 +52,8 @@ class Sim:
             return jax.vmap(self.env.step)(state, action)
 
         self.step = jax.jit(counted_step)
+        nominal = dr.nominal_domain(self.env.em, self.cfg.randomization)  # [N, ...] copies of it
+        self.nominal_domain = jax.tree.map(lambda x: jnp.broadcast_to(x, (N, *x.shape)), nominal)
 
     @property
     def top_level(self) -> int:
@@ -65,9 +67,7 @@ class Sim:
         """A reset state with the nominal physics, no push due and a fixed command."""
         cols = np.arange(N) % self.env.grid.num_cols if cols is None else cols
         s = self.reset_on(seed, levels, cols)
-        nom = dr.nominal_domain(self.env.em, self.cfg.randomization)
-        dom = jax.tree.map(lambda x, y: jnp.broadcast_to(y, x.shape).astype(x.dtype), s.info.domain, nom)
-        s = s.replace(info=s.info.replace(domain=dom))
+        s = s.replace(info=s.info.replace(domain=self.nominal_domain))
         return _set_info(s, push_steps_left=10**6, command=command)
 
     def zeros(self) -> jax.Array:
@@ -251,15 +251,16 @@ def test_no_nan_over_100_random_steps_on_every_terrain_type(sim):
     actions = jax.random.normal(jax.random.PRNGKey(1), (100, N, sim.nj), jnp.float32)
     dones = 0
     for t, state in enumerate(sim.rollout(state, 100, actions)):
-        leaves = [*state.obs.values(), state.reward, state.target, state.data.qpos, state.data.qvel,
-                  *state.metrics.values()]
-        assert all(bool(jnp.isfinite(x).all()) for x in leaves), f"non-finite value at step {t}"
+        host = jax.device_get(state)
+        leaves = [*host.obs.values(), host.reward, host.target, host.data.qpos, host.data.qvel,
+                  *host.metrics.values()]
+        assert all(np.isfinite(x).all() for x in leaves), f"non-finite value at step {t}"
         # a NaN physics state terminates with every weighted term zeroed; a real fall has the penalty
-        nan_done = state.terminated & (state.metrics["reward/terminated"] == 0)
-        assert not bool(nan_done.any()), f"physics went non-finite at step {t}"
-        np.testing.assert_array_equal(_np(state.info.col), cols)
-        assert bool(((state.info.level >= 0) & (state.info.level <= sim.top_level)).all())
-        dones += int(state.done.sum())
+        nan_done = host.terminated & (host.metrics["reward/terminated"] == 0)
+        assert not nan_done.any(), f"physics went non-finite at step {t}"
+        np.testing.assert_array_equal(host.info.col, cols)
+        assert np.all((host.info.level >= 0) & (host.info.level <= sim.top_level))
+        dones += int((host.terminated | host.truncated).sum())
     assert dones > 0, "random actions on the hardest tiles should make some robots fall (resets exercised)"
 
 

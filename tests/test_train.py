@@ -58,7 +58,7 @@ REQUIRED = (
 # envs over all local devices) and reports the shardings of the state it returns.
 _SHARDED_CODE = textwrap.dedent(
     """
-    import json, sys
+    import json, math, sys
     import jax
     from swaqjax import config as C
     from swaqjax import train as T
@@ -66,14 +66,19 @@ _SHARDED_CODE = textwrap.dedent(
     cfg = C.apply_overrides(C.preset("go1", name="smoke"), overrides + ["iterations=2"])
     assert len(jax.devices()) == 2, jax.devices()
     ts = T.train(cfg, run_dir, log=lambda *a: None, progress_stream=sys.stderr)
-    env_leaves = jax.tree.leaves((ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first))
+    env = [x for x in jax.tree.leaves((ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first))
+           if math.prod(x.shape)]
+    want = jax.tree_util.tree_flatten_with_path(T.shardings(T.build_trainer(cfg), ts))[0]
     report = {
         "mesh": list(ts.env_state.data.qpos.sharding.mesh.devices.shape),
-        "env_specs": sorted({str(x.sharding.spec) for x in env_leaves}),
-        "env_devices": sorted({len(x.sharding.device_set) for x in env_leaves}),
-        "env_shard_rows": sorted({s.data.shape[0] for x in env_leaves for s in x.addressable_shards}),
-        "param_specs": sorted({str(x.sharding.spec) for x in jax.tree.leaves(ts.params)}),
+        "env_specs": sorted({tuple(x.sharding.spec) for x in env}),
+        "env_devices": sorted({len(x.sharding.device_set) for x in env}),
+        "env_shard_rows": sorted({s.data.shape[0] for x in env for s in x.addressable_shards}),
+        "param_specs": sorted({tuple(x.sharding.spec) for x in jax.tree.leaves(ts.params)}),
         "param_devices": sorted({len(x.sharding.device_set) for x in jax.tree.leaves(ts.params)}),
+        # a chunk's output must come back with the shardings it went in with, or the next chunk recompiles
+        "not_as_placed": [jax.tree_util.keystr(p) for (p, s), x in zip(want, jax.tree.leaves(ts))
+                          if x.sharding != s],
     }
     print("REPORT " + json.dumps(report))
     """
@@ -372,9 +377,10 @@ def test_sharded_envs_match_unsharded_update(run_a, sharded_proc):
     assert p.proc.returncode == 0, p.log.read()[-4000:]
     report = json.loads(next(line for line in out.splitlines() if line.startswith("REPORT "))[7:])
     assert report["mesh"] == [2]
-    assert report["env_specs"] == ["PartitionSpec('envs',)"] and report["env_devices"] == [2]
+    assert report["env_specs"] == [["envs"]] and report["env_devices"] == [2]  # split, not copied
     assert report["env_shard_rows"] == [_CFG.env.num_envs // 2]
-    assert report["param_specs"] == ["PartitionSpec()"] and report["param_devices"] == [2]
+    assert report["param_specs"] == [[]] and report["param_devices"] == [2]  # replicated
+    assert report["not_as_placed"] == []
 
     # the same two iterations as run A (one device): same metrics and parameters up to reduction order
     rows = read_metrics(p.run_dir / "metrics.jsonl")

@@ -62,6 +62,8 @@ def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -
     """Robot MJCF + one heightfield geom for the whole terrain grid, compiled."""
     spec = load_spec(robot)
     add_hfield(spec, grid, name="terrain")
+    # lights only matter for rendering (eval --video); MJX ignores them
+    spec.worldbody.add_light(name="sun", pos=[0, 0, 20], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.7, 0.7, 0.7])
     for geom in spec.geoms:
         if geom.name == "terrain":
             geom.friction = [TERRAIN_FRICTION, 0.005, 0.0001]
