@@ -370,7 +370,8 @@ def _ctx(**kw) -> RewardContext:
         joint_pos=jnp.zeros(NJ), joint_vel=jnp.zeros(NJ), last_joint_vel=jnp.zeros(NJ),
         joint_limits=jnp.tile(jnp.array([-1.0, 1.0]), (NJ, 1)), torques=jnp.zeros(NJ),
         action=jnp.zeros(NJ), last_action=jnp.zeros(NJ), foot_force=jnp.zeros((NF, 3)),
-        foot_vel=jnp.zeros((NF, 3)), foot_height=jnp.full(NF, 0.2), foot_gravity=jnp.tile(jnp.array([0.0, 0.0, -1.0]), (NF, 1)),
+        foot_vel=jnp.zeros((NF, 3)), foot_height=jnp.full(NF, 0.2),
+        foot_gravity=jnp.tile(jnp.array([0.0, 0.0, -1.0]), (NF, 1)),
         feet_lateral=jnp.array([0.25, 0.25]), desired_contact=jnp.array([1.0, 1.0, 0.0, 0.0]),
         terminated=jnp.array(False),
     )
@@ -456,7 +457,8 @@ def test_joint_and_body_terms():
     q = np.zeros(NJ, np.float32)
     q[0], q[1] = 1.1, -1.3
     assert _term("joint_pos_limits", joint_pos=q) == pytest.approx(0.4, abs=1e-6)
-    for name, kw in [("flat_orientation", dict(gravity=[0.3, 0.0, -0.95])), ("lin_vel_z", dict(lin_vel=[0.5, -0.2, 0.4])),
+    for name, kw in [("flat_orientation", dict(gravity=[0.3, 0.0, -0.95])),
+                     ("lin_vel_z", dict(lin_vel=[0.5, -0.2, 0.4])),
                      ("ang_vel_xy", dict(ang_vel=[0.5, 0.2, 0.3])), ("action_rate", dict(action=np.ones(NJ))),
                      ("joint_acc", dict(joint_vel=np.ones(NJ))), ("torques", dict(torques=np.ones(NJ)))]:
         assert _term(name) == 0.0, name
@@ -571,8 +573,8 @@ def test_sample_domain_differs_between_keys_within_ranges(sim):
         np.testing.assert_array_equal(_np(d.geom_friction)[others], _np(nom.geom_friction)[others])
         mass = _np(d.body_mass)[heavy] / _np(nom.body_mass)[heavy]
         assert np.all((mass >= r.mass_factor[0]) & (mass <= r.mass_factor[1]))
-        np.testing.assert_allclose(_np(d.body_inertia)[heavy] / _np(nom.body_inertia)[heavy], mass[:, None] * np.ones(3),
-                                   rtol=1e-5)
+        inertia = _np(d.body_inertia)[heavy] / _np(nom.body_inertia)[heavy]
+        np.testing.assert_allclose(inertia, mass[:, None] * np.ones(3), rtol=1e-5)
         for name, (lo, hi) in [("kp", r.kp_factor), ("kd", r.kd_factor), ("joint_friction", r.joint_friction_factor)]:
             f = _np(getattr(d, name)) / _np(getattr(nom, name))
             assert np.all((f >= lo * (1 - 1e-5)) & (f <= hi * (1 + 1e-5))), name

@@ -345,7 +345,7 @@ class LocomotionEnv(Env):
         """On the push timer: a base velocity kick and a new force/torque held for a while."""
         r = self.cfg.randomization
         k_push, k_interval, k_next = jax.random.split(jax.random.fold_in(info.rng, 2), 3)
-        push_now = info.push_steps_left <= 0
+        push_now = info.push_steps_left <= 1  # the interval counts this step, as the command timer does
         kick, wrench = dr.sample_push(k_push, r)
         qvel = data.qvel.at[:6].add(jnp.where(push_now, kick, 0.0))
         wrench = jnp.where(push_now, wrench, info.push_wrench)
