@@ -16,7 +16,15 @@ Three layers, each timed on its own so their ratios say where the time goes:
   (`rollout` + `bootstrap_value` alone, jitted) and the update (iteration - rollout; the update
   alone on a stored batch is also timed).
 
-The numbers (all in the JSON under `results[]`, one entry per phase and N):
+JSON top level: command, robot, method, preset, system {device_kind, backend, platform,
+num_local_devices, jax, jaxlib, mujoco, mujoco_mjx, warp, python, host, time, env_vars}, physics
+{impl, solver_iterations, ls_iterations, substeps, sim_dt, ctrl_dt, cone}, impl (ceiling impls),
+overrides (--set), seed, num_envs [N...], steps (K), iterations, reps, notes [...], results [...],
+table (the printed text); `all` adds summary [per N: rates and env/ceiling, train/env,
+rollout/env ratios] and summary_table; a scaling sweep adds scaling [{mode, devices, formula}].
+
+The numbers (in `results[]`, one entry per phase, impl, N and device count; each entry also
+names phase, impl, num_envs, steps or iterations, reps, devices, robot, physics):
 
 * `compile_s`: `jit(f).lower(*args).compile()` seconds (tracing + XLA compilation).
 * `warmup_s`: the first call of the compiled function (buffer allocation, autotuning leftovers);
@@ -27,15 +35,17 @@ The numbers (all in the JSON under `results[]`, one entry per phase and N):
   median, and the list `all`.
 * `ceiling` / `env`: `steps_per_s` = control steps per second summed over envs = N K / seconds
   (one control step = 20 ms of simulated time = `substeps` physics steps);
-  `physics_steps_per_s` = that x substeps; `realtime_factor` = simulated s per wall s.
+  `physics_steps_per_s` = that x substeps; `realtime_factor` = simulated s per wall s;
+  `finite_qpos` (no NaN at the end); `memory` (as below); warp adds `warp` {nconmax_per_env,
+  naconmax, njmax}, or `error` when warp is missing or fails (then no rates).
 * `train`: `transitions_per_s` = iterations x batch / seconds (batch = N x T), end to end;
   `iteration_s` = seconds / iterations; `rollout_s` (rollout + bootstrap value, same state);
   `update_s` = iteration_s - rollout_s (a difference of medians: noisy where the two are close);
-  `update_alone_s` (GAE + statistics + update on a stored
-  batch); `rollout_steps_per_s` = N T / rollout_s (env steps with policy inference);
-  `peak_bytes_in_use`: the process-wide high-water mark of device 0 so far (null where the
-  backend gives no memory stats, e.g. CPU); `program_bytes`: XLA's memory analysis of the
-  compiled chunk (arguments + outputs + temporaries - aliased); `projected_6000`: wall-clock of
+  `update_alone_s` (GAE + statistics + update on a stored batch); `rollout_steps_per_s` = N T / rollout_s (env steps with policy inference);
+  `peak_bytes_in_use`: the process-wide high-water mark of device 0 so far (`memory` holds it,
+  bytes_in_use and bytes_limit; null where the backend gives no memory stats, e.g. CPU; in `all`
+  it includes the earlier phases); `program_bytes`: XLA's memory analysis of the compiled chunk,
+  per device (arguments + outputs + temporaries - aliased); `projected_6000`: wall-clock of
   the paper protocol (6000 iterations x 4096 x 24 transitions) at the measured
   `transitions_per_s` (ignores host logging/checkpoint time between chunks).
 * scaling (`--devices K1 K2 ... --scaling weak|strong`): weak keeps envs per device fixed
@@ -135,6 +145,8 @@ def measure(fn: Callable, args: tuple, reps: int, carry: Callable[[Any], Any] | 
     args = advance(args, out)
     times = []
     for r in range(reps):
+        if carry is None:
+            out = None  # free the previous output before the next call allocates its own
         t0 = time.perf_counter()
         out = jax.block_until_ready(compiled(*args))
         times.append(time.perf_counter() - t0)
@@ -371,7 +383,8 @@ def bench_ceiling(cfg: C.TrainConfig, num_envs: int, steps: int, reps: int = 3, 
         log(f"{what}: MJX-Warp run failed: {type(err).__name__}: {err}")
         return dict(res, error=f"MJX-Warp run failed: {type(err).__name__}: {err}")
     finite = bool(jnp.all(jnp.isfinite(out[0].qpos)))
-    res.update(_step_rates(timing, n, k, sub, cfg.env.physics.ctrl_dt), finite_qpos=finite)
+    res.update(_step_rates(timing, n, k, sub, cfg.env.physics.ctrl_dt), finite_qpos=finite,
+               memory=device_memory())
     del out
     return res
 
@@ -417,6 +430,7 @@ def bench_env(cfg: C.TrainConfig, num_envs: int, steps: int, reps: int = 3, seed
     res.update(_step_rates(timing, n, k, cfg.env.physics.substeps, cfg.env.physics.ctrl_dt))
     res["finite_qpos"] = bool(jnp.all(jnp.isfinite(s.data.qpos)))
     res["mean_level"] = float(jnp.mean(s.info.level.astype(jnp.float32)))
+    res["memory"] = device_memory()
     del out, s
     return res
 
@@ -651,7 +665,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--iterations", type=int, help="train: PPO iterations per timed call (default 5)")
     p.add_argument("--reps", type=int, default=3, help="timed calls after the warm-up (>= 2; median reported)")
     p.add_argument("--devices", type=int, nargs="+", metavar="K",
-                   help="train: use the first K local devices (several K: a scaling sweep)")
+                   help="train: use the first K local devices, N being the total (several K: a scaling "
+                        "sweep); ceiling/env always run on one device")
     p.add_argument("--scaling", choices=("weak", "strong"), help="with several --devices (default weak)")
     p.add_argument("--impl", nargs="+", default=["jax"], choices=("jax", "warp"),
                    help="ceiling: MJX implementation(s) (env/train always use the env's jax)")
@@ -679,10 +694,12 @@ def resolve_sizes(args: argparse.Namespace) -> tuple[list[int], int, int, list[s
             notes.append(f"CPU backend: num_envs {ns} capped to {capped} (--no-cpu-cap to run them)")
         ns = capped
         if steps > CPU_CAPS["steps"]:
-            notes.append(f"CPU backend: steps {steps} capped to {CPU_CAPS['steps']}")
+            if args.command != "train":
+                notes.append(f"CPU backend: steps {steps} capped to {CPU_CAPS['steps']}")
             steps = CPU_CAPS["steps"]
         if iters > CPU_CAPS["iterations"]:
-            notes.append(f"CPU backend: iterations {iters} capped to {CPU_CAPS['iterations']}")
+            if args.command in ("train", "all"):
+                notes.append(f"CPU backend: iterations {iters} capped to {CPU_CAPS['iterations']}")
             iters = CPU_CAPS["iterations"]
     if min(ns) < 1 or steps < 1 or iters < 1:
         raise ValueError("--num-envs, --steps and --iterations must be positive")

@@ -187,13 +187,14 @@ def rollouts(trainer):
 
     Env 0 is two steps from the time limit (truncated at step 1 of rollout 1), env 2 four steps
     (truncated at its last step: rollout 2 starts on a first observation), env 1 six steps
-    (truncated at step 1 of rollout 2, whose carries are non-zero by then); env 3 runs on.
+    (truncated at step 1 of rollout 2, whose carries are non-zero by then); env 3 starts its
+    episode (`init_state` draws random episode steps; these overwrite them).
     """
     tr, steps = trainer, _CFG.ppo.num_steps
     ts = T.init_state(tr, jax.random.key(7))
     ep = _CFG.env.physics.episode_steps
     info = ts.env_state.info
-    info = info.replace(step=info.step.at[0].set(ep - 2).at[1].set(ep - steps - 2).at[2].set(ep - steps))
+    info = info.replace(step=jnp.array([ep - 2, ep - steps - 2, ep - steps, 0], info.step.dtype))
     start = RolloutCarry(ts.env_state.replace(info=info), ts.actor_carry, ts.critic_carry, ts.is_first, ts.rng)
     roll = jax.jit(lambda p, c: rollout(tr.policy, p, jax.vmap(tr.env.step), c, steps))
     mid, traj1, _ = roll(ts.params, start)
@@ -389,11 +390,27 @@ def test_sharded_envs_match_unsharded_update(run_a, sharded_proc):
         for k in REQUIRED:
             if not k.startswith("time/"):
                 assert rs[k] == pytest.approx(ra[k], rel=1e-4, abs=1e-5), k
+    # Parameters after the 2 iterations (run A's checkpoint 2). The gradient sums run in another
+    # order; Adam's normalised step turns that into ~1e-5 differences in a few weights after two
+    # updates, while a wrong reduction (e.g. each device stepping on its own half) moves most
+    # weights by ~learning_rate = 1e-3.
     view = T.checkpoint_view(run_a.ts)  # single-device target: the 2-device checkpoint restores here too
     sharded, single = _restore(p.run_dir, view, 2), _restore(run_a.dir, view, 2)
     for i, (x, y) in enumerate(zip(_np_leaves(sharded.params), _np_leaves(single.params))):
-        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-5, err_msg=f"param leaf {i}")
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-4, err_msg=f"param leaf {i}")
+        assert np.mean(np.abs(x - y) > 1e-6) < 0.01, f"param leaf {i}"
     np.testing.assert_array_equal(np.asarray(sharded.env_state.info.level), np.asarray(single.env_state.info.level))
+
+
+def test_adaptive_learning_rate_rule():
+    # the runs above use the fixed schedule (see the module docstring); the adaptive rule itself:
+    cfg = C.PPOConfig(desired_kl=0.01, lr_min=1e-5, lr_max=1e-2)
+    lr = lambda x, kl, c=cfg: float(U.adapt_learning_rate(jnp.float32(x), jnp.float32(kl), c))  # noqa: E731
+    assert lr(1e-3, 0.03) == pytest.approx(1e-3 / 1.5)  # KL > 2 x desired
+    assert lr(1e-3, 0.004) == pytest.approx(1.5e-3)  # KL < desired / 2
+    assert lr(1e-3, 0.01) == pytest.approx(1e-3) and lr(1e-3, 0.0) == pytest.approx(1e-3)
+    assert lr(9e-3, 0.001) == pytest.approx(1e-2) and lr(1.2e-5, 1.0) == pytest.approx(1e-5)  # clipped
+    assert lr(1e-3, 1.0, dataclasses.replace(cfg, schedule="fixed")) == pytest.approx(1e-3)
 
 
 # ----------------------------------------------------------------------------------- 6 NaN stop

@@ -26,6 +26,10 @@ if [ "${BENCH_G1:-0}" = "1" ]; then
   timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 --json runs/bench/all_g1.json 2>&1 \
     | grep -v "Failed to import" | tee runs/bench/all_g1.log
 fi
+if [ "${BENCH_QUICK:-0}" = "1" ]; then
+  timeout "${BENCH_S:-100}" python3 -m swaqjax.bench env --robot go1 --num-envs 4096 --reps 2 --json runs/bench/env_go1_4096.json 2>&1 \
+    | grep -v "Failed to import" | tee runs/bench/env_go1_4096.log
+fi
 if [ "${BENCH_ENV:-0}" = "1" ]; then
   for r in go1 g1; do
     timeout "${BENCH_S:-300}" python3 -m swaqjax.bench env --robot $r --num-envs 1024 4096 8192 --json runs/bench/env_$r.json 2>&1 \
