@@ -17,11 +17,13 @@ Three layers, each timed on its own so their ratios say where the time goes:
   alone on a stored batch is also timed).
 
 JSON top level: command, robot, method, preset, system {device_kind, backend, platform,
-num_local_devices, jax, jaxlib, mujoco, mujoco_mjx, warp, python, host, time, env_vars}, physics
-{impl, solver_iterations, ls_iterations, substeps, sim_dt, ctrl_dt, cone}, impl (ceiling impls),
-overrides (--set), seed, num_envs [N...], steps (K), iterations, reps, notes [...], results [...],
-table (the printed text); `all` adds summary [per N: rates and env/ceiling, train/env,
-rollout/env ratios] and summary_table; a scaling sweep adds scaling [{mode, devices, formula}].
+num_local_devices, jax, jaxlib, mujoco, mujoco_mjx, warp, python, host, time, env_vars},
+physics {impl, solver_iterations, ls_iterations, substeps, sim_dt, ctrl_dt, cone}, impl (the
+ceiling's impls), overrides (--set), seed, num_envs [N...], steps (K), iterations, reps,
+compile_cache, notes [...], complete (false while phases remain: the file is rewritten after
+each phase), results [...], table (the printed text); `all` adds summary [per N: rates and the
+env/ceiling, train/env, rollout/env ratios] and summary_table; a scaling sweep adds
+scaling [{mode, devices, baseline_devices, formula, num_envs, runs}].
 
 The numbers (in `results[]`, one entry per phase, impl, N and device count; each entry also
 names phase, impl, num_envs, steps or iterations, reps, devices, robot, physics):
@@ -41,7 +43,8 @@ names phase, impl, num_envs, steps or iterations, reps, devices, robot, physics)
 * `train`: `transitions_per_s` = iterations x batch / seconds (batch = N x T), end to end;
   `iteration_s` = seconds / iterations; `rollout_s` (rollout + bootstrap value, same state);
   `update_s` = iteration_s - rollout_s (a difference of medians: noisy where the two are close);
-  `update_alone_s` (GAE + statistics + update on a stored batch); `rollout_steps_per_s` = N T / rollout_s (env steps with policy inference);
+  `update_alone_s` (GAE + statistics + update on a stored batch); `rollout_steps_per_s` =
+  N T / rollout_s (env steps with policy inference);
   `peak_bytes_in_use`: the process-wide high-water mark of device 0 so far (`memory` holds it,
   bytes_in_use and bytes_limit; null where the backend gives no memory stats, e.g. CPU; in `all`
   it includes the earlier phases); `program_bytes`: XLA's memory analysis of the compiled chunk,
@@ -674,6 +677,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--warp-njmax", type=int, help="MJX-Warp constraints per env (default: mujoco_warp heuristic)")
     p.add_argument("--no-split", action="store_true", help="train: skip the rollout/update split")
     p.add_argument("--no-cpu-cap", action="store_true", help="run the sizes given even on a CPU backend")
+    p.add_argument("--compile-cache", metavar="DIR",
+                   help="JAX persistent compilation cache: a later run with the same programs loads them "
+                        "(compile_s then measures the load; recorded in the JSON)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE", help="config overrides by dotted path")
     p.add_argument("--json", help="output path (default runs/bench/<command>_<robot>_<timestamp>.json)")
@@ -714,8 +720,15 @@ def base_config(args: argparse.Namespace, num_envs: int | None = None) -> C.Trai
     return C.validate(C.apply_overrides(cfg, overrides))
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
-    """Run the command of `args`; returns the report (what goes into the JSON)."""
+def run(args: argparse.Namespace, json_path: str | Path | None = None) -> dict[str, Any]:
+    """Run the command of `args`; returns the report (what goes into the JSON).
+
+    With `json_path`, the report is (re)written there after every phase with `complete` false,
+    so a run cut short (a time-boxed job) keeps what it measured; the last write has it true.
+    """
+    if getattr(args, "compile_cache", None):
+        jax.config.update("jax_compilation_cache_dir", str(args.compile_cache))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     ns, steps, iters, notes = resolve_sizes(args)
     for note in notes:
         log(note)
@@ -724,33 +737,45 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "command": args.command, "robot": args.robot, "method": args.method, "preset": args.preset,
         "system": system_info(), "physics": physics_info(cfg0), "impl": list(args.impl),
         "overrides": list(args.set), "seed": args.seed, "num_envs": ns, "steps": steps, "iterations": iters,
-        "reps": max(args.reps, 2), "notes": notes, "results": [],
+        "reps": max(args.reps, 2), "compile_cache": getattr(args, "compile_cache", None), "notes": notes,
+        "complete": False, "results": [],
     }
     log(f"{args.command}: {args.robot}/{args.method} preset={args.preset} on {report['system']['device_kind']} "
         f"({report['system']['backend']}), N={ns}, K={steps}, iterations={iters}")
     results = report["results"]
+
+    def finish(new: Sequence[dict[str, Any]]) -> None:
+        results.extend(new)
+        report["table"] = format_table(results)
+        if args.command == "all":
+            report["summary_table"], report["summary"] = summary_table(results)
+        for line in format_table(new).splitlines()[1:]:
+            log(f"result: {line}")
+        if json_path is not None:
+            write_json(report, json_path)
+
     ks = args.devices or [1]
+    local = jax.local_devices()
+    if max(ks) > len(local) or min(ks) < 1:
+        raise ValueError(f"--devices {ks}: this host has {len(local)} local devices")
     for n in ns:
         cfg = base_config(args, n)
         if args.command in ("ceiling", "all"):
             for impl in args.impl:
-                results.append(bench_ceiling(cfg, n, steps, args.reps, impl, args.seed, args.warp_nconmax,
-                                             args.warp_njmax))
+                finish([bench_ceiling(cfg, n, steps, args.reps, impl, args.seed, args.warp_nconmax,
+                                      args.warp_njmax)])
         if args.command in ("env", "all"):
-            results.append(bench_env(cfg, n, steps, args.reps, args.seed))
+            finish([bench_env(cfg, n, steps, args.reps, args.seed)])
         if args.command in ("train", "all"):
             if len(ks) > 1 or args.scaling:
                 sc = bench_scaling(cfg, ks, args.scaling or "weak", iters, args.reps, split=not args.no_split)
-                results.extend(sc.pop("runs"))
-                report.setdefault("scaling", []).append(dict(sc, num_envs=n))
+                report.setdefault("scaling", []).append(dict(sc, num_envs=n, runs=len(sc["runs"])))
+                finish(sc["runs"])
             else:
-                local = jax.local_devices()
-                if ks[0] > len(local):
-                    raise ValueError(f"--devices {ks[0]}: this host has {len(local)} local devices")
-                results.append(bench_train(cfg, iters, args.reps, devices=local[:ks[0]], split=not args.no_split))
-    report["table"] = format_table(results)
-    if args.command == "all":
-        report["summary_table"], report["summary"] = summary_table(results)
+                finish([bench_train(cfg, iters, args.reps, devices=local[:ks[0]], split=not args.no_split)])
+    report["complete"] = True
+    if json_path is not None:
+        write_json(report, json_path)
     return report
 
 
@@ -759,16 +784,20 @@ def default_json_path(command: str, robot: str) -> Path:
 
 
 def write_json(report: dict[str, Any], path: str | Path) -> Path:
+    """Write `report` to `path` atomically (a reader never sees half a file)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    os.replace(tmp, path)
     return path
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
+    path = Path(args.json or default_json_path(args.command, args.robot))
     try:
-        report = run(args)
+        report = run(args, path)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -780,7 +809,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(report["table"])
     if "summary_table" in report:
         print("\n" + report["summary_table"])
-    path = write_json(report, args.json or default_json_path(args.command, args.robot))
     print(f"\nwrote {path}", flush=True)
     return 0
 

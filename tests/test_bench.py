@@ -32,6 +32,7 @@ def test_all_phases_write_json(tmp_path, monkeypatch, capsys):
     for key in ("command", "robot", "system", "physics", "overrides", "num_envs", "steps", "iterations", "results",
                 "table", "summary", "notes"):
         assert key in rep, key
+    assert rep["complete"] is True and not (tmp_path / "bench.json.tmp").exists()
     sysinfo = rep["system"]
     for key in ("device_kind", "backend", "jax", "mujoco", "mujoco_mjx"):
         assert sysinfo[key], key
