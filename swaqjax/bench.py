@@ -448,7 +448,7 @@ def _hm(seconds: float) -> dict[str, Any]:
 
 def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Sequence[jax.Device] | None = None,
                 split: bool = True) -> dict[str, Any]:
-    """Whole PPO iterations via `make_chunk_fn(tr, iterations)` on `init_state`, timed end to end.
+    """Whole PPO iterations via `make_chunk_fn(trainer, iterations)` on `init_state`, timed end to end.
 
     `cfg.env.num_envs` is the total N (sharded over `devices`). One call = `iterations`
     iterations in one jit (state donated), as `swaqjax.train` runs a chunk. With `split`, the
@@ -464,9 +464,9 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
     n, t, it = cfg.env.num_envs, cfg.ppo.num_steps, int(iterations)
     what = f"train {cfg.robot}/{cfg.method} N={n} T={t} iterations={it} devices={len(devices)}"
     log(f"{what}: building the trainer")
-    tr = build_trainer(cfg, devices=devices)
-    ts = place(tr, jax.jit(lambda key: init_state(tr, key))(jax.random.key(cfg.seed)))  # one compile, not eager
-    out, (ts,), timing, compiled = measure(make_chunk_fn(tr, it), (ts,), reps,
+    trainer = build_trainer(cfg, devices=devices)
+    ts = place(trainer, jax.jit(lambda key: init_state(trainer, key))(jax.random.key(cfg.seed)))  # one compile, not eager
+    out, (ts,), timing, compiled = measure(make_chunk_fn(trainer, it), (ts,), reps,
                                              carry=lambda o: o[0], what=what)
     metrics = jax.device_get(out[1])
     del out
@@ -498,20 +498,20 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
         def rollout_only(s):
             _, k_roll, _ = jax.random.split(s.rng, 3)
             start = RolloutCarry(s.env_state, s.actor_carry, s.critic_carry, s.is_first, k_roll)
-            end, traj, sums = rollout(tr.policy, s.params, jax.vmap(tr.env.step), start, t)
-            return end, traj, sums, bootstrap_value(tr.policy, s.params, end)
+            end, traj, sums = rollout(trainer.policy, s.params, jax.vmap(trainer.env.step), start, t)
+            return end, traj, sums, bootstrap_value(trainer.policy, s.params, end)
 
         def update_only(s, traj, last_value):
             _, _, k_upd = jax.random.split(s.rng, 3)
             adv, returns = compute_gae(traj.reward, traj.value, traj.terminated, traj.truncated, last_value,
                                        cfg.ppo.gamma, cfg.ppo.gae_lambda)
             stats = s.target_stats.update(traj.target)
-            weight = stats.weights(cfg.ppo.target_norm_eps)[tr.recon_index]
+            weight = stats.weights(cfg.ppo.target_norm_eps)[trainer.recon_index]
             b = U.Batch(traj, normalize(adv), returns, s.actor_carry, s.critic_carry)
             with jax.default_matmul_precision(cfg.ppo.matmul_precision):
                 upd, loss_metrics, recon_err = U.update(
-                    U.UpdateCarry(s.params, s.opt_state, s.learning_rate, k_upd), b, tr.policy, tr.optimizer,
-                    jnp.asarray(tr.recon_index), weight, cfg.ppo)
+                    U.UpdateCarry(s.params, s.opt_state, s.learning_rate, k_upd), b, trainer.policy, trainer.optimizer,
+                    jnp.asarray(trainer.recon_index), weight, cfg.ppo)
             return upd, loss_metrics, recon_err
 
         r_out, _, r_time, _ = measure(jax.jit(rollout_only), (ts,), reps, carry=None, what=f"{what} [rollout]")
@@ -531,7 +531,7 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
         res["rollout_steps_per_s"] = n * t / rollout_s
     res["memory"] = device_memory(devices)
     res["peak_bytes_in_use"] = res["memory"]["peak_bytes_in_use"]
-    del ts, tr
+    del ts
     gc.collect()
     return res
 

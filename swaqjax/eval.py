@@ -302,8 +302,8 @@ def _episode_keys(seed: int, type_idx: np.ndarray, levels: np.ndarray, episodes:
     which other tiles are evaluated alongside it."""
     base = jax.random.key(seed)
 
-    def one(t, l, e):
-        return jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(base, t), l), e)
+    def one(t, lv, e):
+        return jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(base, t), lv), e)
 
     return jax.vmap(one)(jnp.asarray(type_idx), jnp.asarray(levels), jnp.asarray(episodes))
 

@@ -37,7 +37,7 @@ from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
 from swaqjax.checkpoint import Checkpointer, CheckpointError, check_resume_config, read_config, write_config
 from swaqjax.env import LocomotionEnv
 from swaqjax.methods import get_method, make_networks, target_slices
-from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows, read_metrics
+from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows
 from swaqjax.robots import get_robot
 from swaqjax.types import TrainState
 

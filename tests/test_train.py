@@ -314,7 +314,7 @@ def test_recon_gradient_isolated_through_trainer_loss(rollouts):
     params = ts.params
     assert params["actor"]["params"]["decoder_out"]["kernel"].shape[-1] == 3 + dims["observation"]
 
-    start, traj = rollouts.starts[1], rollouts.trajs[1]  # a real sequence with a reset inside
+    traj = rollouts.trajs[1]  # a real sequence with a reset inside
     k1, k2 = jax.random.split(jax.random.key(4))
     batch = U.Batch(traj, jax.random.normal(k1, traj.value.shape), jax.random.normal(k2, traj.value.shape),
                     ts.actor_carry, ts.critic_carry)

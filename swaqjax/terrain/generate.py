@@ -161,7 +161,7 @@ def height_at(heights: np.ndarray, origin_xy, resolution: float, xy: np.ndarray)
 def _tile_params(cfg: TerrainConfig, col_types: np.ndarray, rng) -> dict[str, np.ndarray]:
     """Per-tile parameters [L, C] (float32); treads are drawn for every tile, in a fixed order."""
     L, C = cfg.num_levels, cfg.num_cols
-    d = np.array([difficulty(l, L) for l in range(L)])[:, None] * np.ones((1, C))
+    d = np.array([difficulty(lv, L) for lv in range(L)])[:, None] * np.ones((1, C))
     tread = rng.uniform(*cfg.tread_range, size=(L, C))
     name = np.array(TERRAIN_TYPES)[col_types][None, :]
     is_stairs = np.isin(name, ("stairs_up", "stairs_down"))
@@ -174,16 +174,16 @@ def _tile_params(cfg: TerrainConfig, col_types: np.ndarray, rng) -> dict[str, np
     }
 
 
-def _tile_heights(cfg: TerrainConfig, kind: str, params: dict, l: int, c: int, u, v, rng) -> np.ndarray:
-    """Heights [m] of tile (l, c) of type `kind` at tile-local coords u, v [m]."""
+def _tile_heights(cfg: TerrainConfig, kind: str, params: dict, lv: int, c: int, u, v, rng) -> np.ndarray:
+    """Heights [m] of tile (lv, c) of type `kind` at tile-local coords u, v [m]."""
     t, p = cfg.tile_size, cfg.platform_size
     if kind in ("stairs_up", "stairs_down"):
-        return stairs(u, v, t, p, float(params["tread"][l, c]), float(params["step_height"][l, c]),
+        return stairs(u, v, t, p, float(params["tread"][lv, c]), float(params["step_height"][lv, c]),
                       up=kind == "stairs_up")
     if kind in ("slope_up", "slope_down"):
-        return pyramid_slope(u, v, t, p, float(params["slope"][l, c]), up=kind == "slope_up")
+        return pyramid_slope(u, v, t, p, float(params["slope"][lv, c]), up=kind == "slope_up")
     if kind == "rough":
-        return rough(u, v, t, p, float(params["rough_amplitude"][l, c]), cfg.rough_step, rng)
+        return rough(u, v, t, p, float(params["rough_amplitude"][lv, c]), cfg.rough_step, rng)
     raise ValueError(f"unknown terrain type {kind!r}; known: {TERRAIN_TYPES}")
 
 
@@ -199,13 +199,13 @@ def generate(cfg: TerrainConfig) -> TerrainGrid:
     x = origin[0] + res * np.arange(ncol)
     y = origin[1] + res * np.arange(nrow)
     heights = np.zeros((nrow, ncol), dtype=np.float64)
-    for l in range(L):
-        jx = np.flatnonzero((x >= l * tile - 1e-9) & (x <= (l + 1) * tile + 1e-9))
+    for lv in range(L):
+        jx = np.flatnonzero((x >= lv * tile - 1e-9) & (x <= (lv + 1) * tile + 1e-9))
         for c in range(C):
             iy = np.flatnonzero((y >= c * tile - 1e-9) & (y <= (c + 1) * tile + 1e-9))
-            u, v = np.meshgrid(x[jx] - l * tile, y[iy] - c * tile, indexing="xy")  # [rows, cols]
+            u, v = np.meshgrid(x[jx] - lv * tile, y[iy] - c * tile, indexing="xy")  # [rows, cols]
             kind = TERRAIN_TYPES[col_types[c]]
-            heights[np.ix_(iy, jx)] = _tile_heights(cfg, kind, params, l, c, u, v, rng)
+            heights[np.ix_(iy, jx)] = _tile_heights(cfg, kind, params, lv, c, u, v, rng)
     heights = (heights + 0.0).astype(np.float32)  # + 0.0: no negative zeros
     centers_xy = np.stack(np.meshgrid((np.arange(L) + 0.5) * tile, (np.arange(C) + 0.5) * tile,
                                       indexing="ij"), axis=-1)
