@@ -11,7 +11,11 @@ sizes of the table hold and the return is independent of the control rate. With
 clipped at 0 before the termination penalty is added.
 
 Gait terms follow Margolis & Agrawal 2023: a foot should carry no vertical force in swing and
-have no planar velocity in stance, weighted by the smoothed desired-contact schedule.
+have no planar velocity in stance, weighted by the smoothed desired-contact schedule, and, as
+there, **averaged over the feet** (walk-these-ways divides the per-foot sum by 4); the swing
+clearance term (`feet_height`) is averaged the same way. Summed over four feet, the paper's
+weights made the Go1's gait penalties outweigh both tracking terms at the start of training
+(measured: -10.5 vs +3.8 per second), so the clipped step reward was 0 whatever the policy did.
 Biped terms on a quadruped: `feet_distance` uses the (left, right) foot pairs of the
 `RobotSpec` (front pair, hind pair on the Go1); `feet_flat_orientation` is zero-weighted for
 point feet in the robot's preset.
@@ -71,12 +75,12 @@ def tracking_ang_vel(c: RewardContext, p: RewardConfig) -> jax.Array:
 
 def feet_swing_force(c: RewardContext, p: RewardConfig) -> jax.Array:
     kernel = 1 - jnp.exp(-jnp.square(c.foot_force[:, 2]) / p.gait_force_sigma)
-    return jnp.sum((1 - c.desired_contact) * kernel)
+    return jnp.mean((1 - c.desired_contact) * kernel)
 
 
 def feet_stance_velocity(c: RewardContext, p: RewardConfig) -> jax.Array:
     kernel = 1 - jnp.exp(-jnp.sum(jnp.square(c.foot_vel[:, :2]), -1) / p.gait_velocity_sigma)
-    return jnp.sum(c.desired_contact * kernel)
+    return jnp.mean(c.desired_contact * kernel)
 
 
 def terminated(c: RewardContext, p: RewardConfig) -> jax.Array:
@@ -141,7 +145,7 @@ def feet_flat_orientation(c: RewardContext, p: RewardConfig) -> jax.Array:
 
 def feet_height(c: RewardContext, p: RewardConfig) -> jax.Array:
     short = jnp.minimum(c.foot_height - p.feet_height_target, 0.0)
-    return jnp.sum((1 - c.desired_contact) * jnp.square(short))
+    return jnp.mean((1 - c.desired_contact) * jnp.square(short))
 
 
 TERMS: dict[str, Callable[[RewardContext, RewardConfig], jax.Array]] = {
