@@ -423,13 +423,14 @@ def test_gait_terms_penalise_force_in_swing_and_motion_in_stance():
 
 
 def test_foot_terms():
-    """feet_height: a swing foot below 0.1 m costs (0.1 - h)^2, above it or in stance nothing.
+    """feet_height: a swing foot below 0.1 m costs (0.1 - h)^2 (averaged over the feet), above it
+    or in stance nothing.
     feet_stumble: 1 when a foot's horizontal force dominates. feet_distance: 0 with the feet apart,
     growing as they close in. feet_force: 0 under the limit, the excess above it. feet_slide: only
     for feet in contact."""
     low = np.full(NF, 0.2, np.float32)
     low[SWING] = 0.04
-    assert _term("feet_height", foot_height=low) == pytest.approx((P.feet_height_target - 0.04) ** 2)
+    assert _term("feet_height", foot_height=low) == pytest.approx((P.feet_height_target - 0.04) ** 2 / NF)
     assert _term("feet_height", foot_height=np.full(NF, 0.15)) == 0.0
     stance_low = np.full(NF, 0.2, np.float32)
     stance_low[STANCE] = 0.0
