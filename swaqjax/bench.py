@@ -455,10 +455,7 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
     rollout (`rollout` + `bootstrap_value`) and the update (GAE, statistics, `update`, on the
     batch that rollout produced) are also jitted and timed alone, from the same state.
     """
-    from swaqjax.algo import update as U
-    from swaqjax.algo.gae import compute_gae, normalize
-    from swaqjax.algo.rollout import RolloutCarry, bootstrap_value, rollout
-    from swaqjax.train import build_trainer, init_state, make_chunk_fn, place
+    from swaqjax.train import build_trainer, collect, init_state, learn, make_chunk_fn, place
 
     devices = list(devices if devices is not None else jax.local_devices()[:1])
     n, t, it = cfg.env.num_envs, cfg.ppo.num_steps, int(iterations)
@@ -495,23 +492,12 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
                 "paper iterations x measured iteration_s (at_this_batch); host logging excluded",
     }
     if split:
+        # the two halves of `train.iteration`, with the same keys, jitted and timed alone
         def rollout_only(s):
-            _, k_roll, _ = jax.random.split(s.rng, 3)
-            start = RolloutCarry(s.env_state, s.actor_carry, s.critic_carry, s.is_first, k_roll)
-            end, traj, sums = rollout(trainer.policy, s.params, jax.vmap(trainer.env.step), start, t)
-            return end, traj, sums, bootstrap_value(trainer.policy, s.params, end)
+            return collect(trainer, s, jax.random.split(s.rng, 3)[1])
 
         def update_only(s, traj, last_value):
-            _, _, k_upd = jax.random.split(s.rng, 3)
-            adv, returns = compute_gae(traj.reward, traj.value, traj.terminated, traj.truncated, last_value,
-                                       cfg.ppo.gamma, cfg.ppo.gae_lambda)
-            stats = s.target_stats.update(traj.target)
-            weight = stats.weights(cfg.ppo.target_norm_eps)[trainer.recon_index]
-            b = U.Batch(traj, normalize(adv), returns, s.actor_carry, s.critic_carry)
-            with jax.default_matmul_precision(cfg.ppo.matmul_precision):
-                upd, loss_metrics, recon_err = U.update(
-                    U.UpdateCarry(s.params, s.opt_state, s.learning_rate, k_upd), b, trainer.policy, trainer.optimizer,
-                    jnp.asarray(trainer.recon_index), weight, cfg.ppo)
+            upd, _, loss_metrics, recon_err = learn(trainer, s, traj, last_value, jax.random.split(s.rng, 3)[2])
             return upd, loss_metrics, recon_err
 
         r_out, _, r_time, _ = measure(jax.jit(rollout_only), (ts,), reps, carry=None, what=f"{what} [rollout]")

@@ -147,15 +147,19 @@ def _env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax
     return out
 
 
-def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Array]]:
-    """One PPO iteration: rollout -> GAE -> target statistics -> update. Pure; jit it."""
-    cfg, n = tr.cfg, tr.cfg.env.num_envs
-    rng, k_roll, k_upd = jax.random.split(ts.rng, 3)
-    start = RolloutCarry(ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first, k_roll)
-    params = ts.params
-    end, traj, sums = rollout(tr.policy, params, jax.vmap(tr.env.step), start, cfg.ppo.num_steps)
+def collect(tr: Trainer, ts: TrainState, key: jax.Array):
+    """Rollout of T steps from `ts` -> (carry after, Transition [T, N], env metric sums [T], V(s_T) [N])."""
+    start = RolloutCarry(ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first, key)
+    end, traj, sums = rollout(tr.policy, ts.params, jax.vmap(tr.env.step), start, tr.cfg.ppo.num_steps)
+    return end, traj, sums, bootstrap_value(tr.policy, ts.params, end)
 
-    last_value = bootstrap_value(tr.policy, params, end)
+
+def learn(tr: Trainer, ts: TrainState, traj, last_value: jax.Array, key: jax.Array):
+    """GAE, target statistics and the PPO + reconstruction update on one rollout.
+
+    Returns (UpdateCarry after, new target statistics, mean loss metrics, per-dim recon error [Y]).
+    """
+    cfg = tr.cfg
     adv, returns = compute_gae(traj.reward, traj.value, traj.terminated, traj.truncated, last_value,
                                cfg.ppo.gamma, cfg.ppo.gae_lambda)
     stats = ts.target_stats.update(traj.target)
@@ -163,8 +167,17 @@ def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Ar
     batch = U.Batch(traj, normalize(adv), returns, ts.actor_carry, ts.critic_carry)
     with jax.default_matmul_precision(cfg.ppo.matmul_precision):
         upd, loss_metrics, recon_err = U.update(
-            U.UpdateCarry(params, ts.opt_state, ts.learning_rate, k_upd), batch, tr.policy, tr.optimizer,
+            U.UpdateCarry(ts.params, ts.opt_state, ts.learning_rate, key), batch, tr.policy, tr.optimizer,
             jnp.asarray(tr.recon_index), weight, cfg.ppo)
+    return upd, stats, loss_metrics, recon_err
+
+
+def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Array]]:
+    """One PPO iteration: rollout -> GAE -> target statistics -> update. Pure; jit it."""
+    n = tr.cfg.env.num_envs
+    rng, k_roll, k_upd = jax.random.split(ts.rng, 3)
+    end, traj, sums, last_value = collect(tr, ts, k_roll)
+    upd, stats, loss_metrics, recon_err = learn(tr, ts, traj, last_value, k_upd)
 
     levels = end.env_state.info.level
     metrics = _env_metrics(sums, n, tr.env.dt)
