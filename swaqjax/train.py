@@ -37,7 +37,7 @@ from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
 from swaqjax.checkpoint import Checkpointer, CheckpointError, check_resume_config, read_config, write_config
 from swaqjax.env import LocomotionEnv
 from swaqjax.methods import get_method, make_networks, target_slices
-from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows
+from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows, format_hms
 from swaqjax.robots import get_robot
 from swaqjax.types import TrainState
 
@@ -269,7 +269,7 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
 
     old_handler = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
     try:
-        it = start
+        it, chunks_done = start, 0
         for length in _schedule(start, cfg.iterations, cfg.chunk, cfg.checkpoint_every):
             if length not in fns:
                 fns[length] = make_chunk_fn(tr, length)
@@ -292,8 +292,10 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
             ts, it = new_ts, it + length
             writer.write(rows)
             progress.update(it - 1, rows)
-            if it == start + length and jax.default_backend() == "cpu":
-                _cpu_notice(cfg, rows[-1]["time/transitions_per_s"], log)
+            chunks_done += 1
+            # on a CPU, estimate from the second chunk (the first one includes compilation)
+            if jax.default_backend() == "cpu" and (chunks_done == 2 or (chunks_done == 1 and it == cfg.iterations)):
+                _cpu_notice(cfg, rows[-1]["time/transitions_per_s"], cfg.iterations - it, log)
             out_of_time = time_limit_s is not None and time.perf_counter() - t_start > time_limit_s
             stop = interrupted["flag"] or out_of_time
             if it % cfg.checkpoint_every == 0 or it == cfg.iterations or stop:
@@ -349,15 +351,19 @@ def _describe(tr: Trainer, log: Any) -> None:
     log(f"swaqjax: {cfg.robot} / {cfg.method}, {cfg.env.num_envs} envs x {cfg.ppo.num_steps} steps = "
         f"{cfg.batch_size} transitions/iteration, {cfg.iterations} iterations; "
         f"{len(devs)} x {devs[0].device_kind} ({jax.default_backend()})")
+    if jax.default_backend() == "cpu":
+        log("no accelerator found: training runs on the CPU, which is slow; compiling takes a minute or two, "
+            "and a time estimate follows the second chunk")
 
 
-def _cpu_notice(cfg: C.TrainConfig, rate: float, log: Any) -> None:
+def _cpu_notice(cfg: C.TrainConfig, rate: float, iterations_left: int, log: Any) -> None:
+    """Say that there is no accelerator, and what that costs at the measured rate."""
     paper = C.TrainConfig()
-    hours = paper.iterations * paper.batch_size / max(rate, 1e-9) / 3600
-    mine = cfg.iterations * cfg.batch_size / max(rate, 1e-9) / 3600
-    log(f"\nno accelerator: JAX runs on the CPU at ~{rate:,.0f} transitions/s (first chunk, compile included). "
-        f"This run needs ~{mine:.1f} h; the paper protocol (6000 x 98,304) would need ~{hours:,.0f} h here. "
-        "Use PRESET=smoke for a quick check, or a CUDA machine (pip install -e .[cuda]).")
+    rate = max(rate, 1e-9)
+    log(f"\nno accelerator: JAX runs on the CPU at ~{rate:,.0f} transitions/s. The rest of this run needs "
+        f"~{format_hms(iterations_left * cfg.batch_size / rate)}; the paper protocol (6000 x 98,304) would need "
+        f"~{paper.iterations * paper.batch_size / rate / 3600:,.0f} h here. Use PRESET=smoke for a quick check, or "
+        "a CUDA machine (pip install -e .[cuda]).")
 
 
 # ----------------------------------------------------------------------------------- CLI
