@@ -240,7 +240,7 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
     if resume:
         if not run_dir.is_dir():
             raise FileNotFoundError(f"--resume: run directory {run_dir} does not exist; start it without --resume")
-        check_resume_config(run_dir, cfg_dict)
+        check_resume_config(run_dir, cfg_dict, ignore=RESUME_MAY_CHANGE)
     elif (run_dir / "checkpoints").exists() and any((run_dir / "checkpoints").iterdir()):
         raise FileExistsError(f"{run_dir} already holds checkpoints: pass --resume to continue it, "
                               "or choose another --run name")
@@ -371,12 +371,12 @@ def _cpu_notice(cfg: C.TrainConfig, rate: float, iterations_left: int, log: Any)
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m swaqjax.train", description=__doc__.split("\n")[0])
-    p.add_argument("--robot", default="go1")
-    p.add_argument("--method", default="swaq")
-    p.add_argument("--preset", default="paper", help="paper (default) or smoke")
+    p.add_argument("--robot", help="go1 (default) or g1")
+    p.add_argument("--method", help="swaq (default), see swaqjax/methods.py")
+    p.add_argument("--preset", help="paper (default) or smoke")
     p.add_argument("--num-envs", type=int)
     p.add_argument("--iterations", type=int)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int)
     p.add_argument("--run", help="run name under runs/ (or a path); default robot_method_sSEED_time")
     p.add_argument("--resume", action="store_true", help="continue the run from its latest checkpoint")
     p.add_argument("--time-limit-min", type=float, help="stop and checkpoint after this many minutes")
@@ -385,14 +385,29 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def config_from_args(args: argparse.Namespace) -> C.TrainConfig:
-    cfg = C.preset(args.robot, args.method, args.preset)
-    overrides = [f"seed={args.seed}"] + list(args.set)
+RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoints")  # no effect on the numbers
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The dotted overrides the command line asks for explicitly."""
+    out = [f"{k}={v}" for k, v in (("robot", args.robot), ("method", args.method), ("seed", args.seed))
+           if v is not None]
     if args.num_envs is not None:
-        overrides.append(f"env.num_envs={args.num_envs}")
+        out.append(f"env.num_envs={args.num_envs}")
     if args.iterations is not None:
-        overrides.append(f"iterations={args.iterations}")
-    return C.validate(C.apply_overrides(cfg, overrides))
+        out.append(f"iterations={args.iterations}")
+    return out + list(args.set)
+
+
+def config_from_args(args: argparse.Namespace, saved: C.TrainConfig | None = None) -> C.TrainConfig:
+    """A fresh run: the preset plus the overrides. A resumed run: its saved config plus the
+    overrides (those that change the numbers are then refused by `check_resume_config`)."""
+    if saved is not None:
+        if args.preset is not None:
+            raise ValueError("--preset cannot be combined with --resume: the run's config.json fixes it")
+        return C.validate(C.apply_overrides(saved, _overrides(args)))
+    cfg = C.preset(args.robot or "go1", args.method or "swaq", args.preset or "paper")
+    return C.validate(C.apply_overrides(cfg, _overrides(args)))
 
 
 def run_dir_for(args: argparse.Namespace) -> Path:
@@ -401,7 +416,8 @@ def run_dir_for(args: argparse.Namespace) -> Path:
         return path if (path.is_absolute() or path.parent != Path(".")) else RUNS_DIR / path
     if args.resume:
         raise SystemExit("--resume needs --run NAME (the run to continue)")
-    return RUNS_DIR / f"{args.robot}_{args.method}_s{args.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
+    name = f"{args.robot or 'go1'}_{args.method or 'swaq'}_s{args.seed or 0}"
+    return RUNS_DIR / f"{name}_{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 def maybe_initialize_distributed() -> None:
@@ -414,12 +430,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     maybe_initialize_distributed()
     try:
-        cfg = config_from_args(args)
         run_dir = run_dir_for(args)
-        if args.resume:
-            saved = C.from_dict(C.TrainConfig, read_config(run_dir))
-            if args.iterations is None:
-                cfg = dataclasses.replace(cfg, iterations=saved.iterations)
+        saved = C.from_dict(C.TrainConfig, read_config(run_dir)) if args.resume and run_dir.is_dir() else None
+        if args.resume and saved is None:
+            raise FileNotFoundError(f"--resume: run directory {run_dir} does not exist; start it without --resume")
+        cfg = config_from_args(args, saved)
         print(f"run directory: {run_dir}")
         limit = None if args.time_limit_min is None else 60.0 * args.time_limit_min
         train(cfg, run_dir, resume=args.resume, time_limit_s=limit)
