@@ -403,8 +403,6 @@ def config_from_args(args: argparse.Namespace, saved: C.TrainConfig | None = Non
     """A fresh run: the preset plus the overrides. A resumed run: its saved config plus the
     overrides (those that change the numbers are then refused by `check_resume_config`)."""
     if saved is not None:
-        if args.preset is not None:
-            raise ValueError("--preset cannot be combined with --resume: the run's config.json fixes it")
         return C.validate(C.apply_overrides(saved, _overrides(args)))
     cfg = C.preset(args.robot or "go1", args.method or "swaq", args.preset or "paper")
     return C.validate(C.apply_overrides(cfg, _overrides(args)))
@@ -430,6 +428,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     maybe_initialize_distributed()
     try:
+        if args.resume and args.preset is not None:
+            raise ValueError("--preset cannot be combined with --resume: the run's config.json fixes it")
         run_dir = run_dir_for(args)
         saved = C.from_dict(C.TrainConfig, read_config(run_dir)) if args.resume and run_dir.is_dir() else None
         if args.resume and saved is None:

@@ -486,7 +486,8 @@ def test_corrupt_checkpoint_on_resume(run_a, tmp_path):
     (["--preset", "smoke", "--set", "ppo.no_such_field=1"], "unknown config field 'ppo.no_such_field'"),
     (["--preset", "smoke", "--set", "ppo.learning_rate=fast"], "ppo.learning_rate: cannot read 'fast'"),
     (["--preset", "smoke", "--set", "ppo.learning_rate=-1"], "ppo.learning_rate = -1.0 is invalid"),
-    (["--preset", "smoke", "--resume", "--run", "{tmp}/gone"], "{tmp}/gone/config.json"),
+    (["--resume", "--run", "{tmp}/gone"], "run directory {tmp}/gone does not exist"),
+    (["--preset", "smoke", "--resume", "--run", "{tmp}"], "--preset cannot be combined with --resume"),
 ])
 def test_cli_errors_exit_2_without_traceback(argv, expected, tmp_path, capsys):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
