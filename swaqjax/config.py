@@ -299,7 +299,6 @@ def preset(robot: str = "go1", method: str = "swaq", name: str = "paper") -> Tra
                 "chunk=2",
                 "checkpoint_every=2",
                 "env.terrain.num_levels=4",
-                "env.terrain.num_cols=9",
                 "env.terrain.tile_size=4.0",
                 "env.terrain.resolution=0.1",
                 "env.terrain.border=2.0",

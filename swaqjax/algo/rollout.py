@@ -14,13 +14,13 @@ import jax
 import jax.numpy as jnp
 
 from swaqjax.algo.losses import gaussian_log_prob
-from swaqjax.methods import Method
+from swaqjax.methods import Method, actor_obs
 from swaqjax.types import EnvState, Transition
 
 
 def actor_input(obs: dict[str, jax.Array], method: Method) -> jax.Array:
-    """[..., D] the method's actor input: its observation keys, concatenated."""
-    return jnp.concatenate([obs[k] for k in method.actor_inputs], axis=-1)
+    """[..., D] the method's actor input (its observation keys concatenated): `methods.actor_obs`."""
+    return actor_obs(method, obs)
 
 
 class Policy(NamedTuple):
