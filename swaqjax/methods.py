@@ -127,8 +127,9 @@ def select_targets(method: Union[str, Method], target_dims: Mapping[str, int], y
 
 
 def actor_obs(method: Union[str, Method], obs: Mapping[str, jnp.ndarray]) -> jnp.ndarray:
-    """Concatenate the method's actor inputs on the last axis."""
-    method = get_method(method)
+    """Concatenate the method's actor inputs on the last axis (a name, a `Method`, or any object
+    with `actor_inputs`)."""
+    method = get_method(method) if isinstance(method, str) else method
     return jnp.concatenate([obs[k] for k in method.actor_inputs], axis=-1)
 
 
