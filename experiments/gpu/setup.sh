@@ -9,6 +9,8 @@ export PYTHONUNBUFFERED=1
 # MuJoCo Playground's advice for MJX on NVIDIA GPUs
 export XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_triton_gemm_any=True"
 export MUJOCO_GL=egl
+# a later call on the same warm machine loads the compiled programs instead of compiling again
+export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-$PWD/runs/jax_cache}
 python3 - <<'PY'
 import jax, flax, optax, mujoco, orbax.checkpoint as ocp
 from mujoco import mjx
