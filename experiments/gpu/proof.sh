@@ -3,6 +3,7 @@
 # evaluate, optionally benchmark, and pack what comes back under $OUT (<= 8 files):
 #   results.tar (logs, metrics, config, eval.json, plots, bench JSON) and run.tar.partNN (checkpoint).
 #   TRAIN_MIN=7 EVAL=1 BENCH=0 bash experiments/gpu/proof.sh
+#   BENCH=1 BENCH_ARGS='--reps 2 --no-split' ...   (extra bench arguments)
 set -u
 mkdir -p runs/bench
 source experiments/gpu/setup.sh || exit 1
@@ -19,11 +20,11 @@ if [ "${EVAL:-0}" = "1" ]; then
     | grep -v "Failed to import" | tee "runs/$RUN.eval.log"
 fi
 if [ "${BENCH:-0}" = "1" ]; then
-  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot go1 --num-envs 4096 --json runs/bench/all_go1.json 2>&1 \
+  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot go1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_go1.json 2>&1 \
     | grep -v "Failed to import" | tee runs/bench/all_go1.log
 fi
 if [ "${BENCH_G1:-0}" = "1" ]; then
-  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 --json runs/bench/all_g1.json 2>&1 \
+  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_g1.json 2>&1 \
     | grep -v "Failed to import" | tee runs/bench/all_g1.log
 fi
 if [ "${BENCH_QUICK:-0}" = "1" ]; then
