@@ -10,14 +10,17 @@ source experiments/gpu/setup.sh || exit 1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee runs/gpu.txt
 RUN=${RUN:-go1_swaq_gpu}
 
+# a call cut short by its time limit still brings back the live log and metrics (copied to $OUT as they grow)
+( while sleep 10; do cp "runs/$RUN/metrics.jsonl" "$OUT/metrics.jsonl" 2>/dev/null; done ) &
+copier=$!
 if [ "${TRAIN_MIN:-0}" != "0" ]; then
   resume=""; [ -d "runs/$RUN/checkpoints" ] && resume="--resume"
   python3 -m swaqjax.train --robot go1 --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
-    --set chunk=10 checkpoint_every=50 2>&1 | grep -v "Failed to import" | tee -a "runs/$RUN.train.log"
+    --set chunk=10 checkpoint_every=50 2>&1 | grep -v "Failed to import" | tee -a "runs/$RUN.train.log" "$OUT/train.log"
 fi
 if [ "${EVAL:-0}" = "1" ]; then
   timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/go1_stairs.mp4" 2>&1 \
-    | grep -v "Failed to import" | tee "runs/$RUN.eval.log"
+    | grep -v "Failed to import" | tee "runs/$RUN.eval.log" "$OUT/eval.log"
 fi
 if [ "${BENCH:-0}" = "1" ]; then
   timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot go1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_go1.json 2>&1 \
@@ -27,9 +30,11 @@ if [ "${BENCH_G1:-0}" = "1" ]; then
   timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_g1.json 2>&1 \
     | grep -v "Failed to import" | tee runs/bench/all_g1.log
 fi
-if [ "${BENCH_QUICK:-0}" = "1" ]; then
-  timeout "${BENCH_S:-100}" python3 -m swaqjax.bench env --robot go1 --num-envs 4096 --reps 2 --json runs/bench/env_go1_4096.json 2>&1 \
-    | grep -v "Failed to import" | tee runs/bench/env_go1_4096.log
+if [ "${BENCH_QUICK:-0}" = "1" ]; then  # ceiling and env of the Go1 at N = 4096, one process each
+  for c in ceiling env; do
+    timeout "${BENCH_S:-100}" python3 -m swaqjax.bench $c --robot go1 --num-envs 4096 --reps 2 --json runs/bench/${c}_go1_4096.json 2>&1 \
+      | grep -v "Failed to import" | tee runs/bench/${c}_go1_4096.log "$OUT/bench_${c}.log"
+  done
 fi
 if [ "${BENCH_ENV:-0}" = "1" ]; then
   for r in go1 g1; do
@@ -40,4 +45,5 @@ fi
 files=$(cd runs && ls -d gpu.txt "$RUN"/*.json "$RUN"/*.jsonl "$RUN"/*.png "$RUN"/*.mp4 "$RUN".*.log bench 2>/dev/null)
 tar cf "$OUT/results.tar" -C runs $files
 [ -d "runs/$RUN/checkpoints" ] && [ "${PACK:-1}" = "1" ] && bash experiments/gpu/pack_run.sh "runs/$RUN" >/dev/null
+kill $copier 2>/dev/null; cp "runs/$RUN/metrics.jsonl" "$OUT/metrics.jsonl" 2>/dev/null
 ls -la "$OUT"
