@@ -92,7 +92,7 @@ import numpy as np  # noqa: E402
 
 from swaqjax import config as C  # noqa: E402
 from swaqjax import metrics as M  # noqa: E402
-from swaqjax.algo.rollout import actor_input  # noqa: E402
+from swaqjax.methods import actor_obs  # noqa: E402
 from swaqjax.checkpoint import CONFIG_FILE, Checkpointer, CheckpointError, read_config  # noqa: E402
 from swaqjax.complexity import network_complexity, param_count  # noqa: E402
 from swaqjax.env import LocomotionEnv  # noqa: E402
@@ -267,7 +267,7 @@ def _make_rollout(env: LocomotionEnv, actor: Any, method: Any, num_steps: int) -
 
         def one_step(carry, _):
             state, a_carry, first, st = carry
-            obs = actor_input(state.obs, method)[None]
+            obs = actor_obs(method, state.obs)[None]
             a_carry, out = actor.apply(actor_params, a_carry, obs, first[None], method="policy")
             nxt = step_env(state, out.mean[0])
             done = nxt.terminated | nxt.truncated

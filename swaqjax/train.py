@@ -221,6 +221,11 @@ def _schedule(start: int, total: int, chunk: int, every: int) -> list[int]:
     return out
 
 
+def _require_run_dir(run_dir: Path) -> None:
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"--resume: run directory {run_dir} does not exist; start it without --resume")
+
+
 class TrainingDiverged(RuntimeError):
     pass
 
@@ -238,8 +243,7 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
     run_dir = Path(run_dir)
     cfg_dict = C.to_dict(cfg)
     if resume:
-        if not run_dir.is_dir():
-            raise FileNotFoundError(f"--resume: run directory {run_dir} does not exist; start it without --resume")
+        _require_run_dir(run_dir)
         check_resume_config(run_dir, cfg_dict, ignore=RESUME_MAY_CHANGE)
     elif (run_dir / "checkpoints").exists() and any((run_dir / "checkpoints").iterdir()):
         raise FileExistsError(f"{run_dir} already holds checkpoints: pass --resume to continue it, "
@@ -402,10 +406,8 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 def config_from_args(args: argparse.Namespace, saved: C.TrainConfig | None = None) -> C.TrainConfig:
     """A fresh run: the preset plus the overrides. A resumed run: its saved config plus the
     overrides (those that change the numbers are then refused by `check_resume_config`)."""
-    if saved is not None:
-        return C.validate(C.apply_overrides(saved, _overrides(args)))
-    cfg = C.preset(args.robot or "go1", args.method or "swaq", args.preset or "paper")
-    return C.validate(C.apply_overrides(cfg, _overrides(args)))
+    base = saved if saved is not None else C.preset(args.robot or "go1", args.method or "swaq", args.preset or "paper")
+    return C.validate(C.apply_overrides(base, _overrides(args)))
 
 
 def run_dir_for(args: argparse.Namespace) -> Path:
@@ -431,9 +433,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.resume and args.preset is not None:
             raise ValueError("--preset cannot be combined with --resume: the run's config.json fixes it")
         run_dir = run_dir_for(args)
-        saved = C.from_dict(C.TrainConfig, read_config(run_dir)) if args.resume and run_dir.is_dir() else None
-        if args.resume and saved is None:
-            raise FileNotFoundError(f"--resume: run directory {run_dir} does not exist; start it without --resume")
+        saved = None
+        if args.resume:
+            _require_run_dir(run_dir)
+            saved = C.from_dict(C.TrainConfig, read_config(run_dir))
         cfg = config_from_args(args, saved)
         print(f"run directory: {run_dir}")
         limit = None if args.time_limit_min is None else 60.0 * args.time_limit_min

@@ -38,8 +38,9 @@ from swaqjax import config as C
 from swaqjax import train as T
 from swaqjax.algo import update as U
 from swaqjax.algo.losses import gaussian_log_prob
-from swaqjax.algo.rollout import RolloutCarry, actor_input, rollout
+from swaqjax.algo.rollout import RolloutCarry, rollout
 from swaqjax.checkpoint import Checkpointer, CheckpointError
+from swaqjax.methods import actor_obs
 from swaqjax.metrics import read_metrics
 
 OVERRIDES = [
@@ -266,7 +267,7 @@ def test_rollout_reset_alignment(rollouts):
 
 def _replay(tr, params, start, traj, is_first):
     """What `loss_fn` computes: both networks over the whole [T, N] sequence from the stored carries."""
-    _, out = tr.policy.actor.apply(params["actor"], start.actor_carry, actor_input(traj.obs, tr.policy.method),
+    _, out = tr.policy.actor.apply(params["actor"], start.actor_carry, actor_obs(tr.policy.method, traj.obs),
                                    is_first)
     _, values = tr.policy.critic.apply(params["critic"], start.critic_carry, traj.obs["critic"], is_first)
     return gaussian_log_prob(out.mean, out.log_std, traj.action), values, out.mean

@@ -18,11 +18,6 @@ from swaqjax.methods import Method, actor_obs
 from swaqjax.types import EnvState, Transition
 
 
-def actor_input(obs: dict[str, jax.Array], method: Method) -> jax.Array:
-    """[..., D] the method's actor input (its observation keys concatenated): `methods.actor_obs`."""
-    return actor_obs(method, obs)
-
-
 class Policy(NamedTuple):
     """The two networks and the method, bundled for rollouts and losses."""
 
@@ -42,7 +37,7 @@ class RolloutCarry(NamedTuple):
 def act(policy: Policy, params: dict, carry: RolloutCarry, key: jax.Array, deterministic: bool = False):
     """One policy step on the current observation: (actor carry, critic carry, action, log_prob, value, mean)."""
     obs, first = carry.env_state.obs, carry.is_first[None]
-    a_carry, out = policy.actor.apply(params["actor"], carry.actor_carry, actor_input(obs, policy.method)[None],
+    a_carry, out = policy.actor.apply(params["actor"], carry.actor_carry, actor_obs(policy.method, obs)[None],
                                       first, decode=False)
     c_carry, value = policy.critic.apply(params["critic"], carry.critic_carry, obs["critic"][None], first)
     mean = out.mean[0]

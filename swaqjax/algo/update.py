@@ -17,8 +17,9 @@ import jax.numpy as jnp
 import optax
 
 from swaqjax.algo import losses as L
-from swaqjax.algo.rollout import Policy, actor_input
+from swaqjax.algo.rollout import Policy
 from swaqjax.config import PPOConfig
+from swaqjax.methods import actor_obs
 from swaqjax.types import Transition
 
 LOSS_KEYS = ("loss/total", "loss/policy", "loss/value", "loss/entropy", "loss/recon", "ppo/kl", "ppo/learning_rate",
@@ -44,7 +45,7 @@ def loss_fn(params: dict, policy: Policy, batch: Batch, old_log_std: jax.Array, 
             recon_weight: jax.Array, cfg: PPOConfig):
     """Total loss on a minibatch and its parts. `recon_index` [Y'] selects the method's target dims."""
     tr = batch.traj
-    _, out = policy.actor.apply(params["actor"], batch.actor_carry, actor_input(tr.obs, policy.method), tr.is_first)
+    _, out = policy.actor.apply(params["actor"], batch.actor_carry, actor_obs(policy.method, tr.obs), tr.is_first)
     _, values = policy.critic.apply(params["critic"], batch.critic_carry, tr.obs["critic"], tr.is_first)
     log_prob = L.gaussian_log_prob(out.mean, out.log_std, tr.action)
     l_policy = L.policy_loss(log_prob, tr.log_prob, batch.advantages, cfg.clip_eps)
