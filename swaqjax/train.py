@@ -367,7 +367,8 @@ def _cpu_notice(cfg: C.TrainConfig, rate: float, iterations_left: int, log: Any)
     log(f"\nno accelerator: JAX runs on the CPU at ~{rate:,.0f} transitions/s. The rest of this run needs "
         f"~{format_hms(iterations_left * cfg.batch_size / rate)}; the paper protocol (6000 x 98,304) would need "
         f"~{paper.iterations * paper.batch_size / rate / 3600:,.0f} h here. Use PRESET=smoke for a quick check, or "
-        "a CUDA machine (pip install -e .[cuda]).")
+        "a CUDA machine (pip install -e .[cuda]): one H100 trains the Go1 protocol at ~215k transitions/s, "
+        "46 min (docs/RESULTS.md).")
 
 
 # ----------------------------------------------------------------------------------- CLI

@@ -9,6 +9,8 @@ mkdir -p runs/bench
 source experiments/gpu/setup.sh || exit 1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee runs/gpu.txt
 RUN=${RUN:-go1_swaq_gpu}
+# drop only MJX's notice that the optional Warp backend is absent (other import errors must show)
+quiet() { grep -v -E '^Failed to import (mujoco_)?warp:'; }
 
 # a call cut short by its time limit still brings back the live log and metrics (copied to $OUT as they grow)
 ( while sleep 10; do cp "runs/$RUN/metrics.jsonl" "$OUT/metrics.jsonl" 2>/dev/null; done ) &
@@ -16,30 +18,30 @@ copier=$!
 if [ "${TRAIN_MIN:-0}" != "0" ]; then
   resume=""; [ -d "runs/$RUN/checkpoints" ] && resume="--resume"
   python3 -m swaqjax.train --robot go1 --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
-    --set chunk=10 checkpoint_every=50 2>&1 | grep -v "Failed to import" | tee -a "runs/$RUN.train.log" "$OUT/train.log"
+    --set chunk=10 checkpoint_every=50 2>&1 | quiet | tee -a "runs/$RUN.train.log" "$OUT/train.log"
 fi
 if [ "${EVAL:-0}" = "1" ]; then
   timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/go1_stairs.mp4" 2>&1 \
-    | grep -v "Failed to import" | tee "runs/$RUN.eval.log" "$OUT/eval.log"
+    | quiet | tee "runs/$RUN.eval.log" "$OUT/eval.log"
 fi
 if [ "${BENCH:-0}" = "1" ]; then
   timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot go1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_go1.json 2>&1 \
-    | grep -v "Failed to import" | tee runs/bench/all_go1.log
+    | quiet | tee runs/bench/all_go1.log
 fi
 if [ "${BENCH_G1:-0}" = "1" ]; then
   timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_g1.json 2>&1 \
-    | grep -v "Failed to import" | tee runs/bench/all_g1.log
+    | quiet | tee runs/bench/all_g1.log
 fi
 if [ "${BENCH_QUICK:-0}" = "1" ]; then  # ceiling and env of the Go1 at N = 4096, one process each
   for c in ceiling env; do
     timeout "${BENCH_S:-100}" python3 -m swaqjax.bench $c --robot go1 --num-envs 4096 --reps 2 --json runs/bench/${c}_go1_4096.json 2>&1 \
-      | grep -v "Failed to import" | tee runs/bench/${c}_go1_4096.log "$OUT/bench_${c}.log"
+      | quiet | tee runs/bench/${c}_go1_4096.log "$OUT/bench_${c}.log"
   done
 fi
 if [ "${BENCH_ENV:-0}" = "1" ]; then
   for r in go1 g1; do
     timeout "${BENCH_S:-300}" python3 -m swaqjax.bench env --robot $r --num-envs 1024 4096 8192 --json runs/bench/env_$r.json 2>&1 \
-      | grep -v "Failed to import" | tee runs/bench/env_$r.log
+      | quiet | tee runs/bench/env_$r.log
   done
 fi
 files=$(cd runs && ls -d gpu.txt "$RUN"/*.json "$RUN"/*.jsonl "$RUN"/*.png "$RUN"/*.mp4 "$RUN".*.log bench 2>/dev/null)
