@@ -222,6 +222,22 @@ def _prepare(cfg: C.TrainConfig, command: float, max_seconds: float, randomizati
     return _CACHE[key]
 
 
+EVAL_OVERRIDABLE = ("env.physics.", "env.terrain.", "env.randomization.", "env.noise.")
+
+
+def with_eval_overrides(cfg: C.TrainConfig, overrides: Sequence[str]) -> C.TrainConfig:
+    """`cfg` with `overrides` ("field.path=value") applied and validated. Only fields under
+    EVAL_OVERRIDABLE may change: they leave the shapes of the checkpoint's parameters and env
+    state alone, whereas the network, method, PPO or scan settings belong to the checkpoint.
+    Raises ValueError naming the field (and the allowed prefixes)."""
+    for item in overrides:
+        field = item.partition("=")[0].strip()
+        if not field.startswith(EVAL_OVERRIDABLE):
+            raise ValueError(f"--set {item!r}: evaluation may change only {', '.join(p + '*' for p in EVAL_OVERRIDABLE)}; "
+                             f"{field or 'this field'} is fixed by the checkpoint (train a new run to change it)")
+    return C.validate(C.apply_overrides(cfg, list(overrides))) if overrides else cfg
+
+
 def restore_params(tr: Any, run_dir: Path, iteration: int) -> dict:
     """`params` ({"actor", "critic"}) of checkpoint `iteration`, restored as train.py resumes."""
     from swaqjax.train import _with_shardings, checkpoint_view, init_state, shardings
@@ -390,6 +406,7 @@ def evaluate(
     plots: bool = True,
     out_dir: Path | str | None = None,
     write: bool = True,
+    overrides: Sequence[str] = (),
     log: Callable[[str], Any] = lambda s: None,
 ) -> dict:
     """Evaluate checkpoint `checkpoint` (latest if None) of `run_dir`; return the eval.json dict.
@@ -398,6 +415,9 @@ def evaluate(
     With `write`, writes `eval.json` and (with `plots`) `eval_success.png` into `out_dir`
     (default `run_dir`) and the training curves into `run_dir`. `video`: path of an mp4 of one
     episode (`video_tile` "TYPE:LEVEL", default stairs_up at the middle evaluated level).
+    `overrides`: "env.physics.solver_iterations=2"-style changes to the run's env (physics,
+    terrain, randomisation, noise only; see `with_eval_overrides`), e.g. to test a policy under
+    other solver settings or friction ranges.
     Raises FileNotFoundError (no run dir), CheckpointError (no config / no checkpoint / no such
     iteration / corrupt checkpoint), ValueError (bad levels, episodes, video tile).
     """
@@ -408,7 +428,7 @@ def evaluate(
         raise ValueError(f"episodes_per_tile = {episodes_per_tile}: must be at least 1")
     if not float(max_seconds) > 0:
         raise ValueError(f"max_seconds = {max_seconds}: must be > 0")
-    cfg = load_run(run_dir)
+    cfg = with_eval_overrides(load_run(run_dir), overrides)
     iteration = _find_checkpoint(run_dir, cfg, checkpoint)
     level_list = resolve_levels(levels, cfg.env.terrain.num_levels)
     vtile = _parse_video_tile(video_tile, level_list, cfg.env.terrain.num_levels) if video is not None else None
@@ -489,6 +509,9 @@ def evaluate(
             "tile_size": env.grid.tile_size,
             "success_distance": env.grid.tile_size / 2,
             "num_envs": len(rows),
+            "overrides": list(overrides),
+            "physics": {"solver_iterations": cfg.env.physics.solver_iterations,
+                        "ls_iterations": cfg.env.physics.ls_iterations, "impl": cfg.env.physics.impl},
         },
         "deployed_policy": {
             "actor": type(tr.policy.actor).__name__,
@@ -744,8 +767,10 @@ def format_report(report: dict) -> str:
         f"command v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episode(s) per tile, {s['max_seconds']:g} s, "
         f"randomization {'on' if s['randomization'] else 'off'}; success = {s['success_distance']:g} m from spawn "
         "before any fall",
-        "", head, "-" * len(head),
     ]
+    if s.get("overrides"):
+        lines.append("env changed for this evaluation: " + " ".join(s["overrides"]))
+    lines += ["", head, "-" * len(head)]
 
     def num(x, width, f):
         return f"{'n/a':>{width}}" if x is None else f"{x:>{width}{f}}"
@@ -796,6 +821,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--video-tile", help="TYPE:LEVEL of the video (default stairs_up at the middle evaluated level)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--out", help="output directory for eval.json / eval_success.png (default: the run dir)")
+    p.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="change the run's env for this evaluation, e.g. env.physics.solver_iterations=2 "
+                        "(env.physics / terrain / randomization / noise fields only)")
     return p.parse_args(argv)
 
 
@@ -806,7 +834,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.run, checkpoint=args.checkpoint, levels=args.levels, episodes_per_tile=args.episodes_per_tile,
             command=args.command, max_seconds=args.max_seconds, randomization=not args.no_randomization,
             seed=args.seed, video=args.video, video_tile=args.video_tile, plots=not args.no_plots,
-            out_dir=args.out, log=lambda s: print(s, file=sys.stderr))
+            out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr))
     except (FileNotFoundError, CheckpointError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

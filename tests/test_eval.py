@@ -138,6 +138,20 @@ def test_corrupt_checkpoint(tmp_path, run_dir):
         E.evaluate(copy, **EVAL)
 
 
+def test_env_overrides(run_dir, capsys):
+    cfg = E.load_run(run_dir)
+    changed = E.with_eval_overrides(cfg, ["env.physics.solver_iterations=2", "env.randomization.enabled=false"])
+    assert changed.env.physics.solver_iterations == 2 and changed.env.randomization.enabled is False
+    assert (changed.network, changed.ppo, changed.method) == (cfg.network, cfg.ppo, cfg.method)
+    assert E.with_eval_overrides(cfg, []) is cfg
+    with pytest.raises(ValueError, match="env.physics.solver_iterations"):  # validated: >= 1
+        E.with_eval_overrides(cfg, ["env.physics.solver_iterations=0"])
+    with pytest.raises(ValueError, match="fixed by the checkpoint"):  # before anything is built
+        E.evaluate(run_dir, overrides=["ppo.learning_rate=1e-4"], **EVAL)
+    assert E.main(["--run", str(run_dir), "--set", "network.lstm_size=8"]) == 2
+    assert "fixed by the checkpoint" in capsys.readouterr().err
+
+
 def test_cli_errors_exit_2(tmp_path, capsys):
     assert E.main(["--run", str(tmp_path / "nope")]) == 2
     err = capsys.readouterr().err
