@@ -237,7 +237,9 @@ class Progress:
     as in the rows), so `iteration + 1` of `total` are done; `rows_or_summary` is one dict or a
     list of rows (values averaged over the rows). On a TTY the line is redrawn in place with a
     carriage return; otherwise every call prints a new line. ETA is from the rate since the
-    Progress was created (iterations done before `start`, e.g. when resuming, do not count).
+    first update (so the first chunk's compilation does not inflate it), and before that from
+    the rate since the Progress was created; iterations done before `start` (when resuming) do
+    not count.
     """
 
     def __init__(self, total: int, start: int = 0, stream: TextIO | None = None):
@@ -245,6 +247,7 @@ class Progress:
         self.start = int(start)
         self.stream = sys.stderr if stream is None else stream
         self._t0 = time.monotonic()
+        self._first: tuple[float, int] | None = None  # (time, iterations done) at the first line
         self._width = 0
         try:
             self._tty = bool(self.stream.isatty())
@@ -254,8 +257,13 @@ class Progress:
     def line(self, iteration: int, rows_or_summary: Any) -> str:
         s = _summarise(rows_or_summary)
         done = int(iteration) + 1
-        elapsed = time.monotonic() - self._t0
+        now = time.monotonic()
+        elapsed = now - self._t0
         rate = (done - self.start) / elapsed if elapsed > 0 and done > self.start else float("nan")
+        if self._first is None:
+            self._first = (now, done)
+        elif done > self._first[1] and now > self._first[0]:  # steady state, compilation excluded
+            rate = (done - self._first[1]) / (now - self._first[0])
         eta = (self.total - done) / rate if math.isfinite(rate) and rate > 0 else float("nan")
         w = len(str(self.total))
         parts = [f"it {done:>{w}d}/{self.total} ({100.0 * done / max(self.total, 1):5.1f}%)"]

@@ -334,6 +334,16 @@ def test_progress_line():
     assert M.format_hms(3725) == "1:02:05" and M.format_hms(float("nan")) == "-:--:--"
 
 
+def test_progress_eta_excludes_the_first_chunk(monkeypatch):
+    clock = iter([0.0, 100.0, 110.0])  # created; first chunk (10 it.) took 100 s with compiling; then 10 s
+    monkeypatch.setattr(M.time, "monotonic", lambda: next(clock))
+    p = M.Progress(total=100, stream=io.StringIO())
+    first = p.line(9, {})
+    second = p.line(19, {})
+    assert "ETA 0:15:00" in first  # 90 left at the only rate known yet, 0.1 it/s
+    assert "ETA 0:01:20" in second and "elapsed 0:01:50" in second  # 80 left at the steady 1 it/s
+
+
 # --------------------------------------------------------------------------------------
 # Plots
 # --------------------------------------------------------------------------------------
