@@ -4,6 +4,8 @@
 #   results.tar (logs, metrics, config, eval.json, plots, bench JSON) and run.tar.partNN (checkpoint).
 #   TRAIN_MIN=7 EVAL=1 BENCH=0 bash experiments/gpu/proof.sh
 #   BENCH=1 BENCH_ARGS='--reps 2 --no-split' ...   (extra bench arguments)
+#   RUN=go1_s24 TRAIN_SET='env.physics.solver_iterations=2 env.physics.ls_iterations=4' TRAIN_MIN=8 ...
+#                                                   (extra --set of a new run; a resumed run keeps its config)
 set -u
 mkdir -p runs/bench
 source experiments/gpu/setup.sh || exit 1
@@ -18,7 +20,7 @@ copier=$!
 if [ "${TRAIN_MIN:-0}" != "0" ]; then
   resume=""; [ -d "runs/$RUN/checkpoints" ] && resume="--resume"
   python3 -m swaqjax.train --robot go1 --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
-    --set chunk=10 checkpoint_every=50 2>&1 | quiet | tee -a "runs/$RUN.train.log" "$OUT/train.log"
+    --set chunk=10 checkpoint_every=50 ${TRAIN_SET:-} 2>&1 | quiet | tee -a "runs/$RUN.train.log" "$OUT/train.log"
 fi
 if [ "${EVAL:-0}" = "1" ]; then
   timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/go1_stairs.mp4" 2>&1 \
