@@ -259,11 +259,11 @@ class Progress:
         done = int(iteration) + 1
         now = time.monotonic()
         elapsed = now - self._t0
-        rate = (done - self.start) / elapsed if elapsed > 0 and done > self.start else float("nan")
         if self._first is None:
             self._first = (now, done)
-        elif done > self._first[1] and now > self._first[0]:  # steady state, compilation excluded
-            rate = (done - self._first[1]) / (now - self._first[0])
+        # the rate since the first line (steady state, compilation excluded) once there is one
+        t_ref, n_ref = self._first if done > self._first[1] else (self._t0, self.start)
+        rate = (done - n_ref) / (now - t_ref) if now > t_ref and done > n_ref else float("nan")
         eta = (self.total - done) / rate if math.isfinite(rate) and rate > 0 else float("nan")
         w = len(str(self.total))
         parts = [f"it {done:>{w}d}/{self.total} ({100.0 * done / max(self.total, 1):5.1f}%)"]

@@ -26,14 +26,12 @@ if [ "${EVAL:-0}" = "1" ]; then
   timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/go1_stairs.mp4" 2>&1 \
     | quiet | tee "runs/$RUN.eval.log" "$OUT/eval.log"
 fi
-if [ "${BENCH:-0}" = "1" ]; then
-  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot go1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_go1.json 2>&1 \
-    | quiet | tee runs/bench/all_go1.log
-fi
-if [ "${BENCH_G1:-0}" = "1" ]; then
-  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot g1 --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_g1.json 2>&1 \
-    | quiet | tee runs/bench/all_g1.log
-fi
+for r in go1 g1; do  # BENCH=1: bench all on the Go1; BENCH_G1=1: on the G1
+  flag=BENCH; [ $r = g1 ] && flag=BENCH_G1
+  [ "${!flag:-0}" = "1" ] || continue
+  timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot $r --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_$r.json 2>&1 \
+    | quiet | tee runs/bench/all_$r.log
+done
 if [ "${BENCH_QUICK:-0}" = "1" ]; then  # ceiling and env of the Go1 at N = 4096, one process each
   for c in ceiling env; do
     timeout "${BENCH_S:-100}" python3 -m swaqjax.bench $c --robot go1 --num-envs 4096 --reps 2 --json runs/bench/${c}_go1_4096.json 2>&1 \
