@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One device call of the Go1 SWAQ proof: train (time-boxed, resuming a run left on the machine),
+# One device call of the SWAQ proof (ROBOT=go1 by default, ROBOT=g1 for the humanoid): train (time-boxed, resuming a run left on the machine),
 # evaluate, optionally benchmark, and pack what comes back under $OUT (<= 8 files):
 #   results.tar (logs, metrics, config, eval.json, plots, bench JSON) and run.tar.partNN (checkpoint).
 #   TRAIN_MIN=7 EVAL=1 BENCH=0 bash experiments/gpu/proof.sh
@@ -10,7 +10,8 @@ set -u
 mkdir -p runs/bench
 source experiments/gpu/setup.sh || exit 1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee runs/gpu.txt
-RUN=${RUN:-go1_swaq_gpu}
+ROBOT=${ROBOT:-go1}
+RUN=${RUN:-${ROBOT}_swaq_gpu}
 # drop only MJX's notice that the optional Warp backend is absent (other import errors must show)
 quiet() { grep -v -E '^Failed to import (mujoco_)?warp:'; }
 
@@ -19,11 +20,11 @@ quiet() { grep -v -E '^Failed to import (mujoco_)?warp:'; }
 copier=$!
 if [ "${TRAIN_MIN:-0}" != "0" ]; then
   resume=""; [ -d "runs/$RUN/checkpoints" ] && resume="--resume"
-  python3 -m swaqjax.train --robot go1 --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
+  python3 -m swaqjax.train --robot "$ROBOT" --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
     --set chunk=10 checkpoint_every=50 ${TRAIN_SET:-} 2>&1 | quiet | tee -a "runs/$RUN.train.log" "$OUT/train.log"
 fi
 if [ "${EVAL:-0}" = "1" ]; then
-  timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/go1_stairs.mp4" 2>&1 \
+  timeout "${EVAL_S:-150}" python3 -m swaqjax.eval --run "runs/$RUN" --video "runs/$RUN/${ROBOT}_stairs.mp4" 2>&1 \
     | quiet | tee "runs/$RUN.eval.log" "$OUT/eval.log"
 fi
 for r in go1 g1; do  # BENCH=1: bench all on the Go1; BENCH_G1=1: on the G1
