@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# One device call of the SWAQ proof (ROBOT=go1 by default, ROBOT=g1 for the humanoid): train (time-boxed, resuming a run left on the machine),
-# evaluate, optionally benchmark, and pack what comes back under $OUT (<= 8 files):
+# One device call of the SWAQ proof on ROBOT (go1 by default, or g1): train (time-boxed, resuming a
+# run left on the machine), evaluate, optionally benchmark, and pack what comes back under $OUT (<= 8 files):
 #   results.tar (logs, metrics, config, eval.json, plots, bench JSON) and run.tar.partNN (checkpoint).
 #   TRAIN_MIN=7 EVAL=1 BENCH=0 bash experiments/gpu/proof.sh
 #   BENCH=1 BENCH_ARGS='--reps 2 --no-split' ...   (extra bench arguments)
@@ -33,10 +33,10 @@ for r in go1 g1; do  # BENCH=1: bench all on the Go1; BENCH_G1=1: on the G1
   timeout "${BENCH_S:-300}" python3 -m swaqjax.bench all --robot $r --num-envs 4096 ${BENCH_ARGS:-} --json runs/bench/all_$r.json 2>&1 \
     | quiet | tee runs/bench/all_$r.log
 done
-if [ "${BENCH_QUICK:-0}" = "1" ]; then  # ceiling and env of the Go1 at N = 4096, one process each
+if [ "${BENCH_QUICK:-0}" = "1" ]; then  # ceiling and env of ROBOT at N = 4096, one process each
   for c in ceiling env; do
-    timeout "${BENCH_S:-100}" python3 -m swaqjax.bench $c --robot go1 --num-envs 4096 --reps 2 --json runs/bench/${c}_go1_4096.json 2>&1 \
-      | quiet | tee runs/bench/${c}_go1_4096.log "$OUT/bench_${c}.log"
+    timeout "${BENCH_S:-100}" python3 -m swaqjax.bench $c --robot "$ROBOT" --num-envs 4096 --reps 2 \
+      --json "runs/bench/${c}_${ROBOT}_4096.json" 2>&1 | quiet | tee "runs/bench/${c}_${ROBOT}_4096.log" "$OUT/bench_${c}.log"
   done
 fi
 if [ "${BENCH_ENV:-0}" = "1" ]; then
