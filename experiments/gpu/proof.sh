@@ -42,7 +42,7 @@ fi
 if [ "${BENCH_ENV:-0}" = "1" ]; then
   for r in go1 g1; do
     timeout "${BENCH_S:-300}" python3 -m swaqjax.bench env --robot $r --num-envs 1024 4096 8192 --json runs/bench/env_$r.json 2>&1 \
-      | quiet | tee runs/bench/env_$r.log
+      | quiet | tee runs/bench/env_$r.log "$OUT/bench_env_$r.log"  # a cut-short call still returns each N's line
   done
 fi
 files=$(cd runs && ls -d gpu.txt "$RUN"/*.json "$RUN"/*.jsonl "$RUN"/*.png "$RUN"/*.mp4 "$RUN".*.log bench 2>/dev/null)
