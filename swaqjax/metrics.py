@@ -15,7 +15,8 @@ Metric keys (what the trainer emits; plots use them):
     iteration, episode/return, episode/length, terrain/mean_level, terrain/max_level,
     tracking/vx_error, reward/<term> (e.g. reward/tracking_lin_vel), loss/total, loss/policy,
     loss/value, loss/entropy, loss/recon, recon/velocity, recon/observation, recon/height_scan,
-    ppo/kl, ppo/learning_rate, time/transitions_per_s, time/iteration_s
+    ppo/kl, ppo/learning_rate, ppo/zero_reward_frac, policy/action_std, time/transitions_per_s,
+    time/iteration_s
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ RECON_OBSERVATION = "recon/observation"
 RECON_HEIGHT_SCAN = "recon/height_scan"
 PPO_KL = "ppo/kl"
 PPO_LEARNING_RATE = "ppo/learning_rate"
+ZERO_REWARD_FRAC = "ppo/zero_reward_frac"
+ACTION_STD = "policy/action_std"
 TRANSITIONS_PER_S = "time/transitions_per_s"
 ITERATION_S = "time/iteration_s"
 

@@ -35,6 +35,8 @@ LOSS_PANELS = (
     ("Approx. KL", (M.PPO_KL,), True),
     ("Learning rate", (M.PPO_LEARNING_RATE,), True),
     ("Transitions / s", (M.TRANSITIONS_PER_S,), False),
+    ("Action std (mean over joints)", (M.ACTION_STD,), False),
+    ("Step rewards clipped to 0", (M.ZERO_REWARD_FRAC,), False),
 )
 
 _DPI = 110
@@ -120,7 +122,7 @@ def plot_training_curves(metrics_path: Path, out_dir: Path, title: str = "", smo
 
     curves.png: the paper's panels (mean episode return, mean terrain level, `reward/tracking_lin_vel`)
     against iteration. losses.png: total/policy/value/entropy/reconstruction losses, KL, learning
-    rate, throughput. rewards.png: every `reward/*` term in a grid (reward-table order, then others). `smooth` is the moving-average
+    rate, throughput, action std and the share of step rewards clipped to 0. rewards.png: every `reward/*` term in a grid (reward-table order, then others). `smooth` is the moving-average
     window in iterations. A metric absent from the file leaves its panel with a note. ValueError
     if the file has no rows; FileNotFoundError if it does not exist.
     """
@@ -139,7 +141,7 @@ def plot_training_curves(metrics_path: Path, out_dir: Path, title: str = "", smo
     fig.suptitle(f"Training curves{suffix}")
     paths.append(_save(fig, out_dir / "curves.png"))
 
-    fig, axes = _figure(2, 4, 3.4, 2.7)
+    fig, axes = _figure(2, math.ceil(len(LOSS_PANELS) / 2), 3.4, 2.7)
     for ax, (name, keys, log) in zip(axes, LOSS_PANELS):
         present = [k for k in keys if k in series]
         if not present:

@@ -37,6 +37,7 @@ from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
 from swaqjax.checkpoint import Checkpointer, CheckpointError, check_resume_config, read_config, write_config
 from swaqjax.env import LocomotionEnv
 from swaqjax.methods import get_method, make_networks, target_slices
+from swaqjax import metrics as M
 from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows, format_hms
 from swaqjax.robots import get_robot
 from swaqjax.types import TrainState
@@ -147,6 +148,33 @@ def _env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax
     return out
 
 
+def zero_reward_frac(reward: jax.Array, terminated: jax.Array) -> jax.Array:
+    """Share of the non-terminal transitions whose step reward is exactly 0 (reward, terminated [T, N]).
+
+    Under `env.rewards.only_positive_total` these are the steps whose penalties outweighed the
+    tracking terms, so the clip removed them: PPO learns nothing from them but falls. Without
+    the clip a reward of exactly 0 does not occur, and the share is ~0."""
+    alive = ~terminated
+    return jnp.sum((reward == 0) & alive) / jnp.maximum(jnp.sum(alive), 1)
+
+
+# the share of clipped step rewards, past this iteration, above which training warns once
+CLIPPED_WARN_FRAC, CLIPPED_WARN_AFTER = 0.95, 100
+
+
+def clipped_reward_warning(rows: Sequence[dict]) -> str | None:
+    """The warning to log when a chunk's rows show that nearly every step reward is clipped to 0
+    (mean `ppo/zero_reward_frac` >= CLIPPED_WARN_FRAC, past iteration CLIPPED_WARN_AFTER), else None."""
+    fracs = [r[M.ZERO_REWARD_FRAC] for r in rows if r.get(M.ZERO_REWARD_FRAC) is not None]
+    if not fracs or rows[-1]["iteration"] < CLIPPED_WARN_AFTER or np.mean(fracs) < CLIPPED_WARN_FRAC:
+        return None
+    std = rows[-1].get(M.ACTION_STD)
+    return (f"\nwarning: {np.mean(fracs):.0%} of the step rewards of iterations {rows[0]['iteration']}-"
+            f"{rows[-1]['iteration']} were clipped to 0 (env.rewards.only_positive_total): the penalties outweigh "
+            "the tracking terms, so the policy learns from falls alone and the entropy bonus drives its action std "
+            f"up{f' (now {std:.2f})' if std is not None else ''}. See docs/TRAINING.md, 'When most rewards are clipped'.")
+
+
 def collect(tr: Trainer, ts: TrainState, key: jax.Array):
     """Rollout of T steps from `ts` -> (carry after, Transition [T, N], env metric sums [T], V(s_T) [N])."""
     start = RolloutCarry(ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first, key)
@@ -185,7 +213,8 @@ def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Ar
     metrics["terrain/mean_level"] = jnp.mean(levels.astype(jnp.float32))
     metrics["terrain/max_level"] = jnp.max(levels).astype(jnp.float32)
     metrics["value/mean"] = jnp.mean(traj.value)
-    metrics["policy/action_std"] = jnp.mean(jnp.exp(upd.params["actor"]["params"]["log_std"]))
+    metrics[M.ACTION_STD] = jnp.mean(jnp.exp(upd.params["actor"]["params"]["log_std"]))
+    metrics[M.ZERO_REWARD_FRAC] = zero_reward_frac(traj.reward, traj.terminated)
     for g, idx in tr.recon_groups.items():
         if np.isin(idx, tr.recon_index).all():
             metrics[f"recon/{g}"] = jnp.mean(recon_err[idx])
@@ -265,6 +294,7 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
     progress = Progress(cfg.iterations, start=start, stream=progress_stream)
     fns: dict[int, Any] = {}
     interrupted = {"flag": False}
+    warned = False
 
     def on_sigint(signum, frame):
         interrupted["flag"] = True
@@ -297,6 +327,10 @@ def train(cfg: C.TrainConfig, run_dir: Path, resume: bool = False, log: Any = pr
             writer.write(rows)
             progress.update(it - 1, rows)
             chunks_done += 1
+            warning = None if warned else clipped_reward_warning(rows)
+            if warning:
+                log(warning)
+                warned = True
             # on a CPU, estimate from the second chunk (the first one includes compilation)
             if jax.default_backend() == "cpu" and (chunks_done == 2 or (chunks_done == 1 and it == cfg.iterations)):
                 _cpu_notice(cfg, rows[-1]["time/transitions_per_s"], cfg.iterations - it, log)

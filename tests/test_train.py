@@ -52,7 +52,8 @@ LOSSES = ("loss/policy", "loss/value", "loss/entropy", "loss/recon", "loss/total
 REQUIRED = (
     [f"reward/{t}" for t in C.REWARD_TERMS]
     + ["terrain/mean_level", "terrain/max_level", "tracking/vx_error", *LOSSES, "ppo/kl", "ppo/learning_rate",
-       "recon/velocity", "recon/observation", "recon/height_scan", "time/transitions_per_s"]
+       "recon/velocity", "recon/observation", "recon/height_scan", "time/transitions_per_s",
+       "ppo/zero_reward_frac", "policy/action_std"]
 )
 
 # The two-device run, in its own process. It trains 2 iterations with `train()` (which shards the
@@ -222,6 +223,7 @@ def test_end_to_end_run_writes_config_metrics_checkpoints(run_a):
         assert r["time/transitions_per_s"] > 0
         assert 0 <= r["terrain/mean_level"] <= r["terrain/max_level"] < cfg.env.terrain.num_levels
         assert r["loss/recon"] > 0 and r["loss/entropy"] > 0
+        assert 0 <= r["ppo/zero_reward_frac"] <= 1 and r["policy/action_std"] > 0
     assert len({r["loss/total"] for r in rows}) > 1  # the numbers move between iterations
 
     with Checkpointer(run_a.dir, keep=cfg.keep_checkpoints) as ck:
@@ -412,6 +414,24 @@ def test_adaptive_learning_rate_rule():
     assert lr(1e-3, 0.01) == pytest.approx(1e-3) and lr(1e-3, 0.0) == pytest.approx(1e-3)
     assert lr(9e-3, 0.001) == pytest.approx(1e-2) and lr(1.2e-5, 1.0) == pytest.approx(1e-5)  # clipped
     assert lr(1e-3, 1.0, dataclasses.replace(cfg, schedule="fixed")) == pytest.approx(1e-3)
+
+
+def test_zero_reward_frac_counts_clipped_steps_but_not_falls():
+    reward = jnp.array([[0.0, 0.3, -4.0], [0.0, 0.0, 0.1]])  # [T=2, N=3]; -4 is a fall's penalty
+    terminated = jnp.array([[False, False, True], [False, True, False]])
+    # non-terminal steps: 0.0, 0.3, 0.0, 0.1 -> two of four are exactly 0 (a terminal 0.0 is not counted)
+    assert float(T.zero_reward_frac(reward, terminated)) == pytest.approx(0.5)
+    assert float(T.zero_reward_frac(jnp.zeros((2, 2)), jnp.ones((2, 2), bool))) == 0.0  # no step alive
+
+
+def test_clipped_reward_warning_only_when_nearly_all_steps_are_clipped():
+    rows = lambda first, frac, std=4.2: [{"iteration": first + i, "ppo/zero_reward_frac": frac,  # noqa: E731
+                                          "policy/action_std": std} for i in range(10)]
+    w = T.clipped_reward_warning(rows(200, 0.99))
+    assert w and "99%" in w and "200-209" in w and "only_positive_total" in w and "4.20" in w
+    assert T.clipped_reward_warning(rows(200, 0.80)) is None  # enough signal left
+    assert T.clipped_reward_warning(rows(10, 1.0)) is None  # too early: a fresh policy falls first
+    assert T.clipped_reward_warning([{"iteration": 300, "ppo/zero_reward_frac": None}]) is None  # NaN row
 
 
 # ----------------------------------------------------------------------------------- 6 NaN stop
