@@ -25,23 +25,29 @@ from swaqjax.algo import losses as L
 from swaqjax.algo.gae import compute_gae, normalize
 from swaqjax.eval import load_run, restore_params
 from swaqjax.methods import actor_obs
-from swaqjax.train import build_trainer, collect, init_state, zero_reward_frac
+from swaqjax.train import build_trainer, collect, env_metrics, init_state, zero_reward_frac
+
+
+def with_log_std(params: dict, log_std: jax.Array) -> dict:
+    """`params` ({"actor", "critic"}) with the actor's log-std [A] replaced (no input is changed)."""
+    actor = {**params["actor"], "params": {**params["actor"]["params"], "log_std": log_std}}
+    return {**params, "actor": actor}
 
 
 def log_std_gradients(tr, params, actor_carry, traj, advantages) -> tuple[np.ndarray, np.ndarray]:
     """d/d log_std [A] of the clipped surrogate and of -entropy_coef * entropy on one rollout."""
     ppo = tr.cfg.ppo
+    log_std = params["actor"]["params"]["log_std"]
 
     def parts(delta):
-        actor = jax.tree_util.tree_map(lambda x: x, params["actor"])
-        actor["params"]["log_std"] = actor["params"]["log_std"] + delta
+        actor = with_log_std(params, log_std + delta)["actor"]
         _, out = tr.policy.actor.apply(actor, actor_carry, actor_obs(tr.policy.method, traj.obs), traj.is_first,
                                        decode=False)
         log_prob = L.gaussian_log_prob(out.mean, out.log_std, traj.action)
         surrogate = L.policy_loss(log_prob, traj.log_prob, advantages, ppo.clip_eps)
         return surrogate, -ppo.entropy_coef * jnp.mean(L.gaussian_entropy(out.log_std, log_prob.shape))
 
-    zero = jnp.zeros_like(params["actor"]["params"]["log_std"])
+    zero = jnp.zeros_like(log_std)
     return (np.asarray(jax.grad(lambda d: parts(d)[0])(zero)), np.asarray(jax.grad(lambda d: parts(d)[1])(zero)))
 
 
@@ -67,9 +73,8 @@ def main() -> None:
     if params is not None:
         ts = ts.replace(params=params)
     if a.action_std is not None:
-        actor = jax.tree_util.tree_map(lambda x: x, ts.params["actor"])
-        actor["params"]["log_std"] = jnp.full_like(actor["params"]["log_std"], np.log(a.action_std))
-        ts = ts.replace(params={**ts.params, "actor": actor})
+        log_std = jnp.full_like(ts.params["actor"]["params"]["log_std"], np.log(a.action_std))
+        ts = ts.replace(params=with_log_std(ts.params, log_std))
     step = jax.jit(lambda ts, k: collect(tr, ts, k))
     for k in jax.random.split(jax.random.key(1), a.rollouts):
         carry_before = ts.actor_carry
@@ -85,7 +90,7 @@ def main() -> None:
     print(f"{a.run} checkpoint {a.checkpoint}{std_note} {' '.join(a.set)}: {traj.reward.size} transitions of the last rollout")
     print(f"  step rewards clipped to 0 (non-terminal steps): {float(zero_reward_frac(traj.reward, traj.terminated)):.3f}")
     print(f"  falls per step {float(jnp.mean(traj.terminated)):.4f}, mean step reward {float(jnp.mean(traj.reward)):.4f}")
-    rates = {k[len("reward/"):]: float(jnp.sum(v)) / traj.reward.size / tr.env.dt for k, v in sums.items()
+    rates = {k[len("reward/"):]: float(v) for k, v in env_metrics(sums, a.num_envs, tr.env.dt).items()
              if k.startswith("reward/")}
     ranked = sorted(rates.items(), key=lambda kv: kv[1])
     print("  reward per second, largest penalties: " + ", ".join(f"{k} {v:+.2f}" for k, v in ranked[:5])

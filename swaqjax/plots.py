@@ -122,7 +122,8 @@ def plot_training_curves(metrics_path: Path, out_dir: Path, title: str = "", smo
 
     curves.png: the paper's panels (mean episode return, mean terrain level, `reward/tracking_lin_vel`)
     against iteration. losses.png: total/policy/value/entropy/reconstruction losses, KL, learning
-    rate, throughput, action std and the share of step rewards clipped to 0. rewards.png: every `reward/*` term in a grid (reward-table order, then others). `smooth` is the moving-average
+    rate, throughput, action std and the share of step rewards clipped to 0. rewards.png: every
+    `reward/*` term in a grid (reward-table order, then others). `smooth` is the moving-average
     window in iterations. A metric absent from the file leaves its panel with a note. ValueError
     if the file has no rows; FileNotFoundError if it does not exist.
     """

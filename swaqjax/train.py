@@ -30,6 +30,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from mujoco import mjx
 
 from swaqjax import config as C
+from swaqjax import metrics as M
 from swaqjax.algo import update as U
 from swaqjax.algo.gae import compute_gae, normalize
 from swaqjax.algo.losses import RunningStats
@@ -37,7 +38,6 @@ from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
 from swaqjax.checkpoint import Checkpointer, CheckpointError, check_resume_config, read_config, write_config
 from swaqjax.env import LocomotionEnv
 from swaqjax.methods import get_method, make_networks, target_slices
-from swaqjax import metrics as M
 from swaqjax.metrics import MetricsWriter, Progress, chunk_to_rows, format_hms
 from swaqjax.robots import get_robot
 from swaqjax.types import TrainState
@@ -134,7 +134,7 @@ def place(tr: Trainer, ts: TrainState) -> TrainState:
     return jax.device_put(jax.tree.map(lambda x: jnp.array(x, copy=True), ts), shardings(tr, ts))
 
 
-def _env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax.Array]:
+def env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax.Array]:
     """Per-iteration scalars from the per-step env sums [T] of the rollout."""
     steps = sums["episode/done"].shape[0] * n
     done = jnp.sum(sums["episode/done"])
@@ -166,10 +166,11 @@ def clipped_reward_warning(rows: Sequence[dict]) -> str | None:
     """The warning to log when a chunk's rows show that nearly every step reward is clipped to 0
     (mean `ppo/zero_reward_frac` >= CLIPPED_WARN_FRAC, past iteration CLIPPED_WARN_AFTER), else None."""
     fracs = [r[M.ZERO_REWARD_FRAC] for r in rows if r.get(M.ZERO_REWARD_FRAC) is not None]
-    if not fracs or rows[-1]["iteration"] < CLIPPED_WARN_AFTER or np.mean(fracs) < CLIPPED_WARN_FRAC:
+    frac = float(np.mean(fracs)) if fracs else 0.0
+    if rows[-1]["iteration"] < CLIPPED_WARN_AFTER or frac < CLIPPED_WARN_FRAC:
         return None
     std = rows[-1].get(M.ACTION_STD)
-    return (f"\nwarning: {np.mean(fracs):.0%} of the step rewards of iterations {rows[0]['iteration']}-"
+    return (f"\nwarning: {frac:.0%} of the step rewards of iterations {rows[0]['iteration']}-"
             f"{rows[-1]['iteration']} were clipped to 0 (env.rewards.only_positive_total): the penalties outweigh "
             "the tracking terms, so the policy learns from falls alone and the entropy bonus drives its action std "
             f"up{f' (now {std:.2f})' if std is not None else ''}. See docs/TRAINING.md, 'When most rewards are clipped'.")
@@ -208,7 +209,7 @@ def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Ar
     upd, stats, loss_metrics, recon_err = learn(tr, ts, traj, last_value, k_upd)
 
     levels = end.env_state.info.level
-    metrics = _env_metrics(sums, n, tr.env.dt)
+    metrics = env_metrics(sums, n, tr.env.dt)
     metrics.update(loss_metrics)
     metrics["terrain/mean_level"] = jnp.mean(levels.astype(jnp.float32))
     metrics["terrain/max_level"] = jnp.max(levels).astype(jnp.float32)
