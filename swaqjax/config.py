@@ -23,6 +23,7 @@ from swaqjax.env.backend import resolve_impl
 from swaqjax.methods import get_method
 from swaqjax.robots import get_robot
 from swaqjax.settings import (
+    RECURRENCES,
     REWARD_TERMS,
     TERRAIN_TYPES,
     CommandConfig,
@@ -271,6 +272,9 @@ def _check_ppo(o: PPOConfig, num_envs: int) -> None:
     _require(o.max_grad_norm > 0, "ppo.max_grad_norm", "> 0", o.max_grad_norm)
     _require(o.lambda_rec >= 0, "ppo.lambda_rec", ">= 0", o.lambda_rec)
     _require(o.vae_beta >= 0, "ppo.vae_beta", ">= 0", o.vae_beta)
+    _require(o.recurrence in RECURRENCES, "ppo.recurrence", " or ".join(map(repr, RECURRENCES)), o.recurrence)
+    _require(o.scan_unroll >= 1, "ppo.scan_unroll", "a positive integer (LSTM steps per loop trip)", o.scan_unroll)
+    _require(o.cudnn_max_segments >= 1, "ppo.cudnn_max_segments", "a positive integer", o.cudnn_max_segments)
 
 
 def _check_network(n: NetworkConfig) -> None:

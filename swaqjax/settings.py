@@ -250,6 +250,9 @@ class NetworkConfig:
     transformer_head_sizes: tuple[int, ...] = (128,)
 
 
+RECURRENCES = ("scan", "fused", "cudnn")  # ppo.recurrence: how the update replays the LSTMs
+
+
 @dataclasses.dataclass(frozen=True)
 class PPOConfig:
     """rsl_rl's PPO with the paper's batch shape (4096 x 24, 5 epochs x 4 minibatches)."""
@@ -273,6 +276,14 @@ class PPOConfig:
     vae_beta: float = 1.0  # weight of the latent KL of a variational estimator (dwaq)
     target_norm_eps: float = 0.1  # W = 1 / max(std, eps) from running target statistics (bounds W at 10)
     matmul_precision: str = "default"  # jax.default_matmul_precision in the update
+    # how the update replays the actor's and the critic's LSTMs over the T steps (the same values
+    # up to float rounding; docs/PERFORMANCE.md measures them): "scan" one lax.scan per network,
+    # "fused" both networks in one lax.scan, "cudnn" each through cuDNN (jax.experimental.rnn; a
+    # CUDA GPU only). Networks without an LSTM (mlp, dwaq, transformer) are unaffected.
+    recurrence: str = "scan"
+    scan_unroll: int = 1  # LSTM steps per loop trip of "scan" / "fused"
+    hoist_input: bool = False  # "scan" / "fused": x @ w_ih for all T steps in one product before the loop
+    cudnn_max_segments: int = 4  # "cudnn": episode segments per env and window before the exact scan fallback
 
 
 @dataclasses.dataclass(frozen=True)

@@ -403,7 +403,8 @@ def _train(cfg: C.TrainConfig, seeds: Sequence[int], dirs: Sequence[Path], resum
 
 # no effect on the numbers (MJX-Warp's buffer sizes only decide whether an overflow error stops the run)
 RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoints", "env.physics.nconmax",
-                     "env.physics.njmax")
+                     "env.physics.njmax", "ppo.recurrence", "ppo.scan_unroll", "ppo.hoist_input",
+                     "ppo.cudnn_max_segments")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -101,3 +101,27 @@ def test_several_seeds_against_the_single_run():
     assert "over_single" not in alone
     with pytest.raises(ValueError, match="--seeds must be positive"):
         B.resolve_sizes(B.parse_args(["train", "--seeds", "0"]))
+
+
+def test_update_variants_are_timed_and_checked_against_the_first(tmp_path, capsys):
+    """`bench update`: each variant times the update from the same state and batch; one that keeps
+    the math (fused + hoisted LSTMs) ends within rounding of the first, one that changes it (no
+    reconstruction loss: the decoder does not move) does not, and cuDNN off a GPU is an error entry, not a crash."""
+    out = tmp_path / "update.json"
+    variants = ["recurrence=scan", "recurrence=fused,hoist_input=true,scan_unroll=2", "lambda_rec=0"]
+    if jax.default_backend() != "gpu":
+        variants.append("recurrence=cudnn")
+    args = [a for a in ARGS if a != "--no-split"]
+    assert B.main(["update", *args, "--variants", *variants, "--json", str(out)]) == 0
+    assert "params differ by" in capsys.readouterr().out
+    results = json.loads(out.read_text())["results"]
+    assert [r["variant"] for r in results] == variants
+    same, fused, no_recon = results[:3]
+    assert same["max_param_diff"] == 0.0 and _positive(same["max_param_step"]) and _positive(same["update_s"])
+    assert fused["ppo"]["recurrence"] == "fused" and fused["ppo"]["hoist_input"] and fused["ppo"]["scan_unroll"] == 2
+    assert fused["max_param_diff"] < 0.05 * fused["max_param_step"] and _positive(fused["over_first"])
+    assert no_recon["max_param_diff"] > 0.5 * same["max_param_step"]
+    if jax.default_backend() != "gpu":
+        assert "CUDA GPU" in results[3]["error"]
+    with pytest.raises(ValueError, match="NAME=VALUE"):
+        B.variant_overrides("fused")

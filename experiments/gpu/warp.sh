@@ -6,6 +6,8 @@
 #   bench_go1    the same bench for the Go1
 #   capacity_g1, capacity_go1   python -m swaqjax.bench capacity --impl warp (contacts/rows per env, top level)
 #   parity_go1   the parity for the Go1
+#   update_g1, update_go1 (only when PARTS names them) python -m swaqjax.bench update: the update alone under
+#                every ppo.recurrence / unroll / hoist / precision variant, checked against the default's params
 #   seeds_g1, seeds_go1   (only when PARTS names them) python -m swaqjax.bench train --impl jax warp --seeds 1 3:
 #                the aggregate of 3 seeds vmapped in one program against one run, per impl
 # What comes back under $OUT (<= 8 files): warp.log (everything printed, copied as it prints) and one
@@ -76,6 +78,9 @@ for p in ${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_g
     seeds_g1|seeds_go1) r=${p#seeds_}
       part "$p" 420 python3 -m swaqjax.bench train --robot "$r" --impl jax warp --seeds ${SEEDS:-1 3} $BENCH \
         --json "$OUT/bench_seeds_$r.json" ;;
+    update_g1|update_go1) r=${p#update_}
+      part "$p" 240 python3 -m swaqjax.bench update --robot "$r" --impl jax --reps 3 ${UPDATE_ARGS:-} \
+        --json "$OUT/bench_update_$r.json" ;;
     *) echo "[warp.sh] unknown part $p" | tee -a "$LOG" ;;
   esac
 done

@@ -7,7 +7,8 @@
 Three named levels (STYLE 10): `update` (one iteration: epochs) -> `_epoch` (shuffled
 minibatches over envs) -> `_minibatch` (loss, gradient, adaptive-KL learning rate, step).
 Each minibatch replays its envs' whole T-step sequences from the hidden state stored at the
-start of the rollout (truncated BPTT), resetting at `is_first`.
+start of the rollout (truncated BPTT), resetting at `is_first`; `ppo.recurrence` chooses how the
+LSTMs' loops run (`_lstm_outputs`: one scan per network, one for both, or cuDNN), not what they compute.
 """
 
 from __future__ import annotations
@@ -22,7 +23,10 @@ from swaqjax.algo import losses as L
 from swaqjax.algo.rollout import Policy
 from swaqjax.settings import PPOConfig
 from swaqjax.methods import actor_obs
+from swaqjax.networks.critic import RecurrentCritic
 from swaqjax.networks.dwaq import LATENT_RNG
+from swaqjax.networks.lstm import lstm_sequence, lstm_sequences
+from swaqjax.networks.swaq import RecurrentActor
 from swaqjax.types import Transition
 
 LOSS_KEYS = ("loss/total", "loss/policy", "loss/value", "loss/entropy", "loss/recon", "ppo/kl", "ppo/learning_rate",
@@ -44,6 +48,33 @@ def make_optimizer(cfg: PPOConfig) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), optax.scale_by_adam(eps=1e-8))
 
 
+def _lstm_outputs(params: dict, policy: Policy, batch: Batch, actor_in: jax.Array, cfg: PPOConfig) -> dict:
+    """The replayed LSTM outputs of the actor and the critic where they have one, computed as
+    `cfg.recurrence` says: {"actor": hs [T, N, H], "critic": hs [T, N, H_c]} (a key per LSTM
+    network; empty for networks without one). Every choice gives the values `ScannedLSTM` gives."""
+    tr = batch.traj
+    seqs = {}  # network -> (lstm params, carry at the rollout's start, inputs [T, N, D])
+    if isinstance(policy.actor, RecurrentActor):
+        seqs["actor"] = (params["actor"]["params"]["lstm"], batch.actor_carry, actor_in)
+    if isinstance(policy.critic, RecurrentCritic):
+        seqs["critic"] = (params["critic"]["params"]["lstm"], batch.critic_carry, tr.obs["critic"])
+    if not seqs:
+        return {}
+    if cfg.recurrence == "cudnn":
+        if jax.default_backend() != "gpu":
+            raise ValueError(f"config ppo.recurrence = 'cudnn' needs a CUDA GPU (this JAX backend is "
+                             f"{jax.default_backend()!r}): use ppo.recurrence=scan or fused")
+        from swaqjax.networks.cudnn_lstm import segmented_lstm  # TEMP until the cudnn branch lands
+
+        return {k: segmented_lstm(p, c, x, tr.is_first, max_segments=cfg.cudnn_max_segments)[1]
+                for k, (p, c, x) in seqs.items()}
+    opts = {"unroll": cfg.scan_unroll, "hoist_input": cfg.hoist_input}
+    if cfg.recurrence == "fused":
+        outs = lstm_sequences(*zip(*seqs.values()), tr.is_first, **opts)
+        return {k: hs for k, (_, hs) in zip(seqs, outs)}
+    return {k: lstm_sequence(p, c, x, tr.is_first, **opts)[1] for k, (p, c, x) in seqs.items()}
+
+
 def loss_fn(params: dict, policy: Policy, batch: Batch, old_log_std: jax.Array, recon_index: jax.Array,
             recon_weight: jax.Array, cfg: PPOConfig, key: jax.Array | None = None):
     """Total loss on a minibatch and its parts. `recon_index` [Y'] selects the method's target dims;
@@ -51,9 +82,12 @@ def loss_fn(params: dict, policy: Policy, batch: Batch, old_log_std: jax.Array, 
     estimator; required by those actors, unused by the others)."""
     tr = batch.traj
     rngs = {LATENT_RNG: key} if key is not None else {}
-    _, out = policy.actor.apply(params["actor"], batch.actor_carry, actor_obs(policy.method, tr.obs), tr.is_first,
-                                rngs=rngs)
-    _, values = policy.critic.apply(params["critic"], batch.critic_carry, tr.obs["critic"], tr.is_first)
+    actor_in = actor_obs(policy.method, tr.obs)
+    hidden = _lstm_outputs(params, policy, batch, actor_in, cfg)
+    a_kw = {"hidden": hidden["actor"]} if "actor" in hidden else {}
+    c_kw = {"hidden": hidden["critic"]} if "critic" in hidden else {}
+    _, out = policy.actor.apply(params["actor"], batch.actor_carry, actor_in, tr.is_first, rngs=rngs, **a_kw)
+    _, values = policy.critic.apply(params["critic"], batch.critic_carry, tr.obs["critic"], tr.is_first, **c_kw)
     log_prob = L.gaussian_log_prob(out.mean, out.log_std, tr.action)
     l_policy = L.policy_loss(log_prob, tr.log_prob, batch.advantages, cfg.clip_eps)
     l_value = L.value_loss(values, tr.value, batch.returns, cfg.clip_eps, cfg.clip_value)

@@ -1,4 +1,4 @@
-"""Throughput benchmark (package): `python -m swaqjax.bench {ceiling,env,train,all,capacity} --robot go1|g1 ...`.
+"""Throughput benchmark (package): `python -m swaqjax.bench {ceiling,env,train,all,capacity,update} --robot go1|g1 ...`.
 
 Three layers, each timed on its own so their ratios say where the time goes, on each MJX
 implementation of `--impl` (`jax`, `warp`, or `auto`: warp on a CUDA GPU with warp-lang, else
@@ -18,6 +18,14 @@ jax) one after another in this process, e.g. `bench all --robot g1 --impl jax wa
   (`rollout` + `bootstrap_value` alone, jitted) and the update (iteration - rollout; the update
   alone on a stored batch is also timed). `--seeds 1 3` also times 3 independent runs vmapped in
   one program (`swaqjax.train.train_seeds`), against the single run on the same card.
+
+`update` times the update alone (`swaqjax.train.learn` on one stored rollout) under each
+`--variants` entry (comma-separated ppo settings: `recurrence=scan|fused|cudnn`, `scan_unroll`,
+`hoist_input`, `matmul_precision`; the first is the reference), and checks them: every variant
+starts from the same state and batch, so results[] carry `max_param_diff` (largest parameter
+difference from the first variant after the update) beside `max_param_step` (the update's
+largest step), `update_s` and `over_first` (the first variant's seconds over this one's).
+cuDNN needs a CUDA GPU; elsewhere its entry is an `error`.
 
 `capacity` is no timing: `swaqjax.env.capacity.measure_capacity` (N envs on the top level of
 every terrain column, random actions, `steps` control steps) gives the most contacts and
@@ -96,6 +104,7 @@ from swaqjax.bench.runner import CPU_CAPS, resolve_sizes
 from swaqjax.bench.scaling import scaling_efficiency
 from swaqjax.bench.system import warp_available
 from swaqjax.bench.train_bench import bench_train, seeds_over_single
+from swaqjax.bench.update_bench import DEFAULT_VARIANTS, bench_update, variant_overrides
 
-__all__ = ["CPU_CAPS", "bench_train", "format_table", "main", "parse_args", "resolve_sizes", "scaling_efficiency",
-           "seeds_over_single", "warp_available"]
+__all__ = ["CPU_CAPS", "DEFAULT_VARIANTS", "bench_train", "bench_update", "format_table", "main", "parse_args",
+           "resolve_sizes", "scaling_efficiency", "seeds_over_single", "variant_overrides", "warp_available"]

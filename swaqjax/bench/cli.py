@@ -1,4 +1,4 @@
-"""The command line `python -m swaqjax.bench {ceiling,env,train,all,capacity} ...`: its flags,
+"""The command line `python -m swaqjax.bench {ceiling,env,train,all,capacity,update} ...`: its flags,
 and `main`, which runs the command, prints the tables and says where the JSON went (`error: ...`
 and exit status 2 on bad input)."""
 
@@ -11,10 +11,11 @@ from typing import Sequence
 
 from swaqjax.bench.report import default_json_path
 from swaqjax.bench.runner import PAPER_NUM_ENVS, run
+from swaqjax.bench.update_bench import DEFAULT_VARIANTS
 from swaqjax.env.backend import WARP_CACHE_DIR
 
-COMMANDS = ("ceiling", "env", "train", "all", "capacity")
-DESCRIPTION = "Throughput benchmark: `python -m swaqjax.bench {ceiling,env,train,all,capacity} --robot go1|g1 ...`."
+COMMANDS = ("ceiling", "env", "train", "all", "capacity", "update")
+DESCRIPTION = "Throughput benchmark: `python -m swaqjax.bench {ceiling,env,train,all,capacity,update} --robot go1|g1 ...`."
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -50,6 +51,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-split", action="store_true", help="train: skip the rollout/update split")
     p.add_argument("--seeds", type=int, nargs="+", default=[1], metavar="S",
                    help="train: S independent runs vmapped in one program, aggregate rate (e.g. 1 3: against one run)")
+    p.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS), metavar="SET[,SET...]",
+                   help="update: the ways to run the update, each comma-separated ppo settings (the first is the "
+                        "reference; default: every recurrence, unroll and precision choice)")
     p.add_argument("--no-cpu-cap", action="store_true", help="run the sizes given even on a CPU backend")
     p.add_argument("--compile-cache", metavar="DIR",
                    help="JAX persistent compilation cache: a later run with the same programs loads them "

@@ -53,9 +53,13 @@ def _row(r: dict[str, Any]) -> str:
     if r["phase"] == "capacity" and "error" not in r:
         return f"{head}{'-':>20}{'-':>24}{'-':>11}  {_capacity_notes(r)}"
     if "error" in r or "steps_per_s" not in r and "transitions_per_s" not in r:
-        return f"{head}{'-':>20}{'-':>24}{'-':>11}  {r['error']}"
+        return f"{head}{'-':>20}{'-':>24}{'-':>11}  {' '.join(filter(None, [r.get('variant'), r['error']]))}"
     rate = r["steps_per_s"] if "steps_per_s" in r else r["transitions_per_s"]
     notes = _train_notes(r) if r["phase"] == "train" else [f"spread {100 * r['seconds']['spread']:.0f}%"]
+    if r["phase"] == "update":
+        notes = [r["variant"], f"{r['update_s']:.4f} s"] + (
+            [f"x{r['over_first']:.2f} the first"] if r.get("over_first") else []) + [
+            f"params differ by {r['max_param_diff']:.1e} (step {r['max_param_step']:.1e})"] + notes
     if r.get("warp_kernels"):
         wk = r["warp_kernels"]
         notes.append(f"warp kernels: first call +{wk['first_call_extra_s']:.1f} s, "

@@ -20,6 +20,7 @@ from swaqjax.bench.scaling import bench_scaling
 from swaqjax.bench.system import physics_info, system_info
 from swaqjax.bench.timing import log
 from swaqjax.bench.train_bench import bench_train, seeds_over_single
+from swaqjax.bench.update_bench import bench_update
 from swaqjax.env.backend import configure_warp, resolve_impl, with_resolved_impl
 
 PAPER_NUM_ENVS = 4096
@@ -44,7 +45,7 @@ def resolve_sizes(args: argparse.Namespace) -> tuple[list[int], int, int, list[s
             notes.append(f"CPU backend: num_envs {ns} capped to {capped} (--no-cpu-cap to run them)")
         ns = capped
         if steps > CPU_CAPS["steps"]:
-            if args.command != "train":
+            if args.command not in ("train", "update"):
                 notes.append(f"CPU backend: steps {steps} capped to {CPU_CAPS['steps']}")
             steps = CPU_CAPS["steps"]
         if iters > CPU_CAPS["iterations"]:
@@ -144,6 +145,8 @@ def _run_phases(args: argparse.Namespace, cfg: C.TrainConfig, phases: Sequence[s
         finish([bench_env(cfg, n, steps, args.reps, args.seed)])
     if "train" in phases:
         _run_train(args, cfg, iters, ks, report, finish)
+    if "update" in phases:
+        finish(bench_update(cfg, args.variants, args.reps))
 
 
 def run(args: argparse.Namespace, json_path: str | Path | None = None) -> dict[str, Any]:

@@ -37,7 +37,7 @@ def _projected_6000(cfg: C.TrainConfig, seeds: int, per_s: float, iteration_s: f
     }
 
 
-def _placed_state(trainer, cfg: C.TrainConfig, seeds: int):
+def placed_state(trainer, cfg: C.TrainConfig, seeds: int):
     """The initial train state of `seeds` runs (seeds cfg.seed, cfg.seed + 1, ...), stacked for
     S > 1 and placed on the trainer's devices."""
     init = jax.jit(lambda key: init_state(trainer, key))  # one compile, not eager
@@ -100,7 +100,7 @@ def bench_train(cfg: C.TrainConfig, iterations: int, reps: int = 3, devices: Seq
             f"impl={cfg.env.physics.impl}" + (f" seeds={seeds}" if seeds > 1 else ""))
     log(f"{what}: building the trainer")
     trainer = build_trainer(cfg, devices=devices, seeds=seeds)
-    ts = _placed_state(trainer, cfg, seeds)
+    ts = placed_state(trainer, cfg, seeds)
     before = kernel_cache_entries()
     out, (ts,), timing, compiled = measure(make_chunk_fn(trainer, it), (ts,), reps,
                                              carry=lambda o: o[0], what=what)

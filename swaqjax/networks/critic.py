@@ -9,7 +9,7 @@ value/{kernel, bias}. Dense layers use PyTorch's nn.Linear init (see `swaq.Torch
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
 import flax.linen as nn
 import jax
@@ -26,16 +26,20 @@ def _mlp_value(x: jax.Array, sizes: Sequence[int]) -> jax.Array:
 
 class RecurrentCritic(nn.Module):
     """`__call__(carry, obs[T,B,D], resets[T,B]) -> (carry, value[T,B])`; carry = (c, h) each
-    [B, lstm_size]; `resets[t]` zeroes an env's carry before step t."""
+    [B, lstm_size]; `resets[t]` zeroes an env's carry before step t; `hidden=hs` [T, B, lstm_size]
+    skips the LSTM (see `RecurrentActor`)."""
 
     lstm_size: int = 256
     sizes: Sequence[int] = (512, 256, 128)
 
     @nn.compact
     def __call__(
-        self, carry: LSTMCarry, obs: jax.Array, resets: jax.Array
+        self, carry: LSTMCarry, obs: jax.Array, resets: jax.Array, hidden: Optional[jax.Array] = None
     ) -> tuple[LSTMCarry, jax.Array]:
-        carry, hs = ScannedLSTM(self.lstm_size, name="lstm")(carry, obs, resets)
+        if hidden is None:
+            carry, hs = ScannedLSTM(self.lstm_size, name="lstm")(carry, obs, resets)
+        else:  # the LSTM's outputs [T, B, lstm_size], computed outside (as RecurrentActor's `hidden`)
+            hs = hidden
         return carry, _mlp_value(hs, self.sizes)
 
     def initialize_carry(self, batch: int) -> LSTMCarry:

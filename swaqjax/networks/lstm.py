@@ -23,7 +23,7 @@ torch export only concerns the weights).
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import flax.linen as nn
 import jax
@@ -65,8 +65,20 @@ def _lstm_params(module: nn.Module, in_dim: int, features: int) -> dict:
 def lstm_step(params: Mapping[str, jax.Array], carry: LSTMCarry, x: jax.Array) -> tuple[LSTMCarry, jax.Array]:
     """One LSTM step, a pure function. params: w_ih [D,4H], w_hh [H,4H], b_ih, b_hh [4H];
     carry (c, h) each [B, H]; x [B, D]. Returns ((c', h'), h' [B, H])."""
+    return projected_step(params, carry, input_projection(params, x))
+
+
+def input_projection(params: Mapping[str, jax.Array], xs: jax.Array) -> jax.Array:
+    """The input half of the gates, x @ w_ih + b_ih: xs [..., D] -> [..., 4H]. It does not depend
+    on the carry, so a whole [T, B, D] sequence can be projected in one matrix product."""
+    return xs @ params["w_ih"] + params["b_ih"]
+
+
+def projected_step(params: Mapping[str, jax.Array], carry: LSTMCarry, zx: jax.Array) -> tuple[LSTMCarry, jax.Array]:
+    """One LSTM step from the projected input zx = x @ w_ih + b_ih [B, 4H] (`input_projection`);
+    carry (c, h) each [B, H]. Returns ((c', h'), h' [B, H]); `lstm_step` is this after the projection."""
     c, h = carry
-    z = x @ params["w_ih"] + params["b_ih"] + h @ params["w_hh"] + params["b_hh"]
+    z = zx + h @ params["w_hh"] + params["b_hh"]
     zi, zf, zg, zo = jnp.split(z, 4, axis=-1)
     i, f, g, o = jax.nn.sigmoid(zi), jax.nn.sigmoid(zf), jnp.tanh(zg), jax.nn.sigmoid(zo)
     c_new = f * c + i * g
@@ -77,6 +89,41 @@ def lstm_step(params: Mapping[str, jax.Array], carry: LSTMCarry, x: jax.Array) -
 def reset_carry(carry: LSTMCarry, reset: jax.Array) -> LSTMCarry:
     """Zero c and h of the envs where `reset` [B] (bool) is true."""
     return tuple(jnp.where(reset[:, None], jnp.zeros_like(x), x) for x in carry)
+
+
+def lstm_sequence(params: Mapping[str, jax.Array], carry: LSTMCarry, xs: jax.Array, resets: jax.Array, *,
+                  unroll: int = 1, hoist_input: bool = False) -> tuple[LSTMCarry, jax.Array]:
+    """The LSTM over a sequence with per-env resets, a pure function (what `ScannedLSTM` runs).
+
+    carry (c, h) each [B, H]; xs [T, B, D]; resets [T, B] (bool): `resets[t]` zeroes that env's
+    carry before step t. Returns (the carry after the last step, hs [T, B, H]).
+    `unroll`: steps per iteration of the `lax.scan` loop (the same values, fewer loop trips);
+    `hoist_input`: project the whole input sequence before the loop (`input_projection` over
+    [T, B, D] in one product) so that each step only multiplies the carry by w_hh.
+    """
+    return lstm_sequences((params,), (carry,), (xs,), resets, unroll=unroll, hoist_input=hoist_input)[0]
+
+
+def lstm_sequences(params: Sequence[Mapping[str, jax.Array]], carries: Sequence[LSTMCarry],
+                       xs: Sequence[jax.Array], resets: jax.Array, *, unroll: int = 1,
+                       hoist_input: bool = False) -> tuple[tuple[LSTMCarry, jax.Array], ...]:
+    """Several LSTMs over sequences of the same envs in ONE `lax.scan` (e.g. the actor's and the
+    critic's in the update: one loop of T steps instead of two, forward and backward).
+
+    params[k], carries[k] ((c, h) each [B, H_k]), xs[k] [T, B, D_k] for LSTM k; resets [T, B]
+    shared (the envs' `is_first`). Returns ((carry_k after, hs_k [T, B, H_k]) for each k), each equal
+    to `lstm_sequence(params[k], carries[k], xs[k], resets)`; `unroll` and `hoist_input` as there.
+    """
+    inputs = tuple(input_projection(p, x) for p, x in zip(params, xs)) if hoist_input else tuple(xs)
+    step = projected_step if hoist_input else lstm_step
+
+    def body(cs, inp):
+        ins, reset = inp
+        out = tuple(step(p, reset_carry(c, reset), x) for p, c, x in zip(params, cs, ins))
+        return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
+    ends, hs = jax.lax.scan(body, tuple(tuple(c) for c in carries), (inputs, resets.astype(bool)), unroll=unroll)
+    return tuple(zip(ends, hs))
 
 
 class LSTMCell(nn.Module):
@@ -105,8 +152,7 @@ class ScannedLSTM(nn.Module):
     `resets[t]` (bool) zeroes the carry (c and h) of that env *before* step t, i.e. step t of a
     reset env starts from zeros exactly as a fresh episode does. The returned carry is the one
     after the last step (not reset). Params are the same four as `LSTMCell` (shared by all steps:
-    they are created once and closed over by `jax.lax.scan`; the scan body is a pure function,
-    so no Flax lifting is needed).
+    they are created once and passed to the pure `lstm_sequence`, so no Flax lifting is needed).
     """
 
     features: int
@@ -116,14 +162,7 @@ class ScannedLSTM(nn.Module):
         self, carry: LSTMCarry, xs: jax.Array, resets: jax.Array
     ) -> tuple[LSTMCarry, jax.Array]:
         params = _lstm_params(self, xs.shape[-1], self.features)
-
-        def body(carry, inp):
-            x, reset = inp
-            carry = reset_carry(carry, reset)
-            return lstm_step(params, carry, x)
-
-        carry, hs = jax.lax.scan(body, tuple(carry), (xs, resets.astype(bool)))
-        return carry, hs
+        return lstm_sequence(params, carry, xs, resets)
 
     def initialize_carry(self, batch: int) -> LSTMCarry:
         return zero_carry(batch, self.features)

@@ -83,7 +83,9 @@ class RecurrentActor(nn.Module):
     """The SWAQ actor.
 
     `__call__(carry, obs[T,B,D], resets[T,B]) -> (carry, ActorOutput)`; carry = (c, h) each
-    [B, lstm_size]; `resets[t]` zeroes an env's carry before step t.
+    [B, lstm_size]; `resets[t]` zeroes an env's carry before step t. `hidden=hs` [T, B, lstm_size]
+    skips the LSTM and runs the rest on its outputs `hs` (computed with the `lstm` params by
+    `lstm_sequence` or `lstm_sequences`); the carry is then returned as given.
     `policy(carry, obs, resets)`: the deployed path only (no decoder evaluated, recon None).
     """
 
@@ -97,9 +99,13 @@ class RecurrentActor(nn.Module):
 
     @nn.compact
     def __call__(
-        self, carry: LSTMCarry, obs: jax.Array, resets: jax.Array, decode: bool = True
+        self, carry: LSTMCarry, obs: jax.Array, resets: jax.Array, decode: bool = True,
+        hidden: Optional[jax.Array] = None,
     ) -> tuple[LSTMCarry, ActorOutput]:
-        carry, hs = ScannedLSTM(self.lstm_size, name="lstm")(carry, obs, resets)
+        if hidden is None:
+            carry, hs = ScannedLSTM(self.lstm_size, name="lstm")(carry, obs, resets)
+        else:  # the LSTM's outputs [T, B, lstm_size], computed outside (the update's `recurrence`)
+            hs = hidden
         trunk = nn.elu(TorchDense(self.trunk_size, name="trunk")(hs))
         features = {"trunk": trunk}
         x = trunk
