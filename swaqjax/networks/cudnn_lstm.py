@@ -123,6 +123,24 @@ def _reference_kernel(x, h0, c0, weights, lengths, input_size: int, hidden_size:
 _KERNELS: dict[str, Kernel] = {"cudnn": _cudnn_kernel, "reference": _reference_kernel}
 
 
+def check_kernel(kernel: str) -> None:
+    """ValueError unless `kernel` is one of KERNELS and can run here ("cudnn": a CUDA GPU)."""
+    if kernel not in _KERNELS:
+        raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
+    if kernel == "cudnn" and not _on_cuda():
+        raise ValueError(f"kernel='cudnn' needs a CUDA GPU (JAX's default backend is "
+                         f"{jax.default_backend()!r}); use kernel='reference' elsewhere")
+
+
+def kernel_call(kernel: str, x: jax.Array, h0: jax.Array, c0: jax.Array, weights: jax.Array,
+                lengths: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """One call of a kernel on a cuDNN-layout batch of N sequences: x [N, T, D] (batch-major),
+    h0, c0 [1, N, H], weights = pack_weights(...), lengths [N] int32 in 1..T.
+    Returns (y [N, T, H], zeros after each length; h_n, c_n [1, N, H] at each last valid step)."""
+    check_kernel(kernel)
+    return _KERNELS[kernel](x, h0, c0, weights, lengths.astype(jnp.int32), x.shape[-1], h0.shape[-1])
+
+
 def scan_lstm(params: Mapping[str, jax.Array], carry: LSTMCarry, xs: jax.Array,
               resets: jax.Array) -> tuple[LSTMCarry, jax.Array]:
     """`ScannedLSTM`'s recurrence as a pure function (the fallback): carry (c, h) [B, H],
@@ -165,11 +183,7 @@ def segmented_lstm(params: Mapping[str, jax.Array], carry: LSTMCarry, xs: jax.Ar
     kernel: "cudnn" (CUDA GPU) or "reference" (`jax.experimental.rnn.lstm_ref`, any backend).
     Jit-able, differentiable in params, carry and xs.
     """
-    if kernel not in _KERNELS:
-        raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
-    if kernel == "cudnn" and not _on_cuda():
-        raise ValueError(f"kernel='cudnn' needs a CUDA GPU (JAX's default backend is "
-                         f"{jax.default_backend()!r}); use kernel='reference' elsewhere")
+    check_kernel(kernel)
     if isinstance(max_segments, bool) or not isinstance(max_segments, int) or max_segments < 1:
         raise ValueError(f"max_segments must be an int >= 1, got {max_segments!r}")
     T, B = resets.shape
