@@ -23,7 +23,9 @@ the "reference" kernel at B=8, H=16, D=5 11 (about a minute on 2 cores), to test
    compile and a warm-up run, block_until_ready on the outputs; for the scan and for
    segmented_lstm with max_segments 1 (no reset fits: only the "none" case runs cuDNN, the rest
    is scan + the cond; the floor of cuDNN on B full-length sequences), 2, 3 and 4 (at 5 % resets
-   a window holds about 2.15 B segments: 2 falls back, 3 and 4 fit).
+   a window holds about 2.15 B segments: 2 falls back, 3 and 4 fit), and `bare_kernel`: one
+   kernel call on the B windows as full-length sequences, resets ignored (no layout, no cond:
+   the floor; its errors are recorded for the "none" case only, where it is exact).
 
 Writes the JSON to --out and prints a table. Exit 0 unless something fails to run.
 """
@@ -46,6 +48,7 @@ from jax.experimental import rnn
 from swaqjax.networks.cudnn_lstm import (
     check_kernel,
     kernel_call,
+    pack_weights,
     scan_lstm,
     segment_layout,
     segmented_lstm,
@@ -174,7 +177,13 @@ def run_cases(args, D: int, key) -> tuple[list[dict], dict]:
     carry = (0.5 * jax.random.normal(k[5], (B, H)), 0.5 * jax.random.normal(k[6], (B, H)))
     weights = (jax.random.normal(k[7], (T, B, H)) / np.sqrt(T * B),
                jax.random.normal(k[8], (B, H)) / np.sqrt(B), jax.random.normal(k[9], (B, H)) / np.sqrt(B))
-    variants = {"scan": scan_lstm}
+    def bare_kernel(p, cr, x, r):  # timing floor: B full-length sequences, resets ignored, no layout, no cond
+        c0, h0 = cr
+        y, h_n, c_n = kernel_call(args.kernel, x.transpose(1, 0, 2), h0[None], c0[None], pack_weights(p),
+                                  jnp.full((B,), T, jnp.int32))
+        return (c_n[0], h_n[0]), y.transpose(1, 0, 2)
+
+    variants = {"scan": scan_lstm, "bare_kernel": bare_kernel}
     for s in args.max_segments:
         variants[f"segmented_s{s}"] = lambda p, cr, x, r, s=s: segmented_lstm(p, cr, x, r, max_segments=s,
                                                                               kernel=args.kernel)
@@ -198,8 +207,8 @@ def run_cases(args, D: int, key) -> tuple[list[dict], dict]:
                     outs[name] = {"hs": hs, "c": c, "h": h, "grad_params": grads[0], "grad_xs": grads[1],
                                   "grad_carry": grads[2]}
             ref = outs["scan"]
-            row["errors"][prec] = {name: {q: max_err(o[q], ref[q]) for q in ref}
-                                   for name, o in outs.items() if name != "scan"}
+            row["errors"][prec] = {name: {q: max_err(o[q], ref[q]) for q in ref} for name, o in outs.items()
+                                   if name != "scan" and (name != "bare_kernel" or case == "none")}
         rows.append(row)
         e = row["errors"]["highest"][f"segmented_s{s_main}"]
         tm = row["timings"]["default"]
