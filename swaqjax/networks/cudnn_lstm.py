@@ -16,8 +16,8 @@ K = B * max_segments slots, left-aligned (its first step at position 0) and zero
 Slots are handed out in env-major order over the whole batch (env 0's segments, then env 1's,
 ...), so `max_segments` is an average: the layout fits while the batch holds at most
 B * max_segments segments in total (B plus the number of resets at t >= 1), however they are
-spread over envs. Unused slots get seq_length 1, zero input and zero state (cuDNN's own tests
-use lengths >= 1; a zero length is not relied on), and their outputs are never read.
+spread over envs. Unused slots get seq_length 1, zero input and zero state (JAX's GPU test of
+this call draws lengths >= 1; a zero length is not relied on), and their outputs are never read.
 
 Exactness when it does not fit: `jax.lax.cond` on the segment count runs the scan instead, for
 the whole batch. Both branches are compiled into the one program (one compile per shape), only
@@ -63,7 +63,8 @@ _FULL_F32 = ("highest", "float32", "F32_F32_F32")
 
 @struct.dataclass
 class SegmentLayout:
-    """Where each step of a [T, B] window goes in the cuDNN batch of K = B * max_segments slots.
+    """Where each step of a [T, B] window goes in the cuDNN batch of K slots
+    (K = B * min(max_segments, T)).
 
     slot [T, B] int32: the slot (cuDNN sequence) holding step t of env b; >= K where the window
         does not fit (those steps are dropped by the scatters and read as zeros by the gathers).
