@@ -283,7 +283,9 @@ class PPOConfig:
     recurrence: str = "scan"
     scan_unroll: int = 1  # LSTM steps per loop trip of "scan" / "fused"
     hoist_input: bool = False  # "scan" / "fused": x @ w_ih for all T steps in one product before the loop
-    cudnn_max_segments: int = 4  # "cudnn": episode segments per env and window before the exact scan fallback
+    # "cudnn": sequence slots per env, on average over the batch (a window cut at its episode starts
+    # holds N + its resets at t >= 1 segments); a batch with more runs the scan instead (exact)
+    cudnn_max_segments: int = 4
 
 
 @dataclasses.dataclass(frozen=True)

@@ -77,6 +77,9 @@ def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = Non
     if resolve_impl(cfg.env.physics.impl) == "warp" and len(devices) > 1:
         raise ValueError(f"config env.physics.impl = warp runs on one device, not {len(devices)}: MJX-Warp's "
                          "contact array is shared by all envs; use env.physics.impl=jax (or one device)")
+    if cfg.ppo.recurrence == "cudnn" and seeds > 1:
+        raise ValueError("config ppo.recurrence = 'cudnn' cannot run several seeds in one program (cuDNN's LSTM "
+                         "has no vmap rule): use ppo.recurrence=fused or scan with --seeds")
     if cfg.env.num_envs % len(devices):
         raise ValueError(f"config env.num_envs = {cfg.env.num_envs} must be a multiple of the "
                          f"{len(devices)} devices it is sharded over")

@@ -150,3 +150,11 @@ def test_cudnn_off_a_gpu_says_what_to_use():
 def test_bad_recurrence_settings_name_the_field(override, field):
     with pytest.raises(ValueError, match=rf"config {field} = .* is invalid"):
         C.validate(C.apply_overrides(C.preset("go1", name="smoke"), [override]))
+
+
+def test_cudnn_is_refused_for_several_seeds_in_one_program():
+    from swaqjax.train import build_trainer
+
+    cfg = C.apply_overrides(C.preset("go1", name="smoke"), ["env.num_envs=4", "ppo.recurrence=cudnn"])
+    with pytest.raises(ValueError, match="ppo.recurrence = 'cudnn' cannot run several seeds.*fused or scan"):
+        build_trainer(cfg, seeds=3)

@@ -24,6 +24,7 @@ from swaqjax.algo.rollout import Policy
 from swaqjax.settings import PPOConfig
 from swaqjax.methods import actor_obs
 from swaqjax.networks.critic import RecurrentCritic
+from swaqjax.networks.cudnn_lstm import segmented_lstm
 from swaqjax.networks.dwaq import LATENT_RNG
 from swaqjax.networks.lstm import lstm_sequence, lstm_sequences
 from swaqjax.networks.swaq import RecurrentActor
@@ -64,8 +65,6 @@ def _lstm_outputs(params: dict, policy: Policy, batch: Batch, actor_in: jax.Arra
         if jax.default_backend() != "gpu":
             raise ValueError(f"config ppo.recurrence = 'cudnn' needs a CUDA GPU (this JAX backend is "
                              f"{jax.default_backend()!r}): use ppo.recurrence=scan or fused")
-        from swaqjax.networks.cudnn_lstm import segmented_lstm  # TEMP until the cudnn branch lands
-
         return {k: segmented_lstm(p, c, x, tr.is_first, max_segments=cfg.cudnn_max_segments)[1]
                 for k, (p, c, x) in seqs.items()}
     opts = {"unroll": cfg.scan_unroll, "hoist_input": cfg.hoist_input}

@@ -53,7 +53,7 @@ import jax.numpy as jnp
 from flax import struct
 from jax.experimental import rnn
 
-from swaqjax.networks.lstm import LSTMCarry, lstm_step, reset_carry
+from swaqjax.networks.lstm import LSTMCarry, lstm_sequence, reset_carry
 
 KERNELS = ("cudnn", "reference")
 
@@ -144,14 +144,9 @@ def kernel_call(kernel: str, x: jax.Array, h0: jax.Array, c0: jax.Array, weights
 
 def scan_lstm(params: Mapping[str, jax.Array], carry: LSTMCarry, xs: jax.Array,
               resets: jax.Array) -> tuple[LSTMCarry, jax.Array]:
-    """`ScannedLSTM`'s recurrence as a pure function (the fallback): carry (c, h) [B, H],
-    xs [T, B, D], resets [T, B] -> (carry after step T-1, hs [T, B, H])."""
-
-    def body(carry, inp):
-        x, reset = inp
-        return lstm_step(params, reset_carry(carry, reset), x)
-
-    return jax.lax.scan(body, tuple(carry), (xs, resets.astype(bool)))
+    """`ScannedLSTM`'s recurrence as a pure function (the fallback; `lstm.lstm_sequence`):
+    carry (c, h) [B, H], xs [T, B, D], resets [T, B] -> (carry after step T-1, hs [T, B, H])."""
+    return lstm_sequence(params, carry, xs, resets)
 
 
 def _segmented(kernel: Kernel, params, carry: LSTMCarry, xs: jax.Array, resets: jax.Array,
