@@ -8,6 +8,7 @@
 #   parity_go1   the parity for the Go1
 #   update_g1, update_go1 (only when PARTS names them) python -m swaqjax.bench update: the update alone under
 #                every ppo.recurrence / unroll / hoist / precision variant, checked against the default's params
+#   cudnn_check  (only when PARTS names it) experiments/cudnn_check.py: cuDNN's segmented LSTM against the scan
 #   seeds_g1, seeds_go1   (only when PARTS names them) python -m swaqjax.bench train --impl jax warp --seeds 1 3:
 #                the aggregate of 3 seeds vmapped in one program against one run, per impl
 # What comes back under $OUT (<= 8 files): warp.log (everything printed, copied as it prints) and one
@@ -81,6 +82,8 @@ for p in ${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_g
     update_g1|update_go1) r=${p#update_}
       part "$p" 240 python3 -m swaqjax.bench update --robot "$r" --impl jax --reps 3 ${UPDATE_ARGS:-} \
         --json "$OUT/bench_update_$r.json" ;;
+    cudnn_check)
+      part "$p" 300 python3 experiments/cudnn_check.py --out "$OUT/cudnn_check.json" ;;
     *) echo "[warp.sh] unknown part $p" | tee -a "$LOG" ;;
   esac
 done
