@@ -21,6 +21,7 @@ Metric keys (what the trainer emits; plots use them):
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import os
@@ -123,7 +124,11 @@ def _clean_row(row: Mapping[str, Any]) -> dict:
 
 
 def _read_lines(path: Path) -> list[dict]:
-    text = path.read_text()
+    if path.suffix == ".gz":  # a kept or committed run's metrics.jsonl.gz
+        with gzip.open(path, "rt") as f:
+            text = f.read()
+    else:
+        text = path.read_text()
     lines = text.split("\n")
     rows = []
     for n, line in enumerate(lines, 1):
@@ -142,7 +147,7 @@ def _read_lines(path: Path) -> list[dict]:
 
 
 def read_metrics(path: Path) -> list[dict]:
-    """All rows of a metrics JSON-lines file, in file order (null values read as None).
+    """All rows of a metrics JSON-lines file (or its gzip, `*.gz`), in file order (null values read as None).
 
     A torn (unparsable) last line, as a crash mid-write leaves, is skipped.
     FileNotFoundError if there is no such file; ValueError for a bad line elsewhere.

@@ -26,6 +26,16 @@ PAPER_PANELS = (
     (M.TRACKING_LIN_VEL_REWARD, "Linear-velocity tracking reward", "reward / s of sim time"),
 )
 REWARD_UNIT = "reward / s"
+# what a one-change comparison of runs looks at (`swaqjax.compare`): did it learn to stay up, to
+# track, to climb, and is the exploration noise under control
+LEARNING_PANELS = (
+    (M.EPISODE_LENGTH, "Episode length", "control steps"),
+    ("episode/terminated_frac", "Episodes ending in a fall", "share"),
+    (M.TRACKING_VX_ERROR, "Forward-velocity error", "m/s"),
+    (M.TERRAIN_MEAN_LEVEL, "Mean terrain level", "level"),
+    (M.ACTION_STD, "Action std (mean over joints)", "std"),
+    (M.TRACKING_LIN_VEL_REWARD, "Linear-velocity tracking reward", "reward / s of sim time"),
+)
 
 # what a key whose values are all null means (instead of "no such key")
 EMPTY_MEANING = {
@@ -205,9 +215,11 @@ def plot_training_curves(metrics_path: Path, out_dir: Path, title: str = "", smo
 
 
 def plot_comparison(
-    runs: Mapping[str, Path | str], out_path: Path, title: str = "", smooth: int = 20
+    runs: Mapping[str, Path | str], out_path: Path, title: str = "", smooth: int = 20,
+    panels: Sequence[tuple[str, str, str]] = PAPER_PANELS,
 ) -> Path:
-    """Overlay several runs (label -> metrics.jsonl) on the paper's three panels; write `out_path`.
+    """Overlay several runs (label -> metrics.jsonl) on `panels` ((key, title, y label) each: the
+    paper's three by default, `LEARNING_PANELS` for a one-change comparison); write `out_path`.
 
     A run lacking a metric is left out of that panel (a panel no run has gets a note). ValueError
     if `runs` is empty or any run's file has no rows.
@@ -215,9 +227,12 @@ def plot_comparison(
     if not runs:
         raise ValueError("plot_comparison needs at least one run (label -> metrics.jsonl)")
     data = {label: _load(Path(p)) for label, p in runs.items()}
-    fig, axes = _figure(1, len(PAPER_PANELS), 4.2, 3.2)
+    ncols = min(len(panels), 3)
+    fig, axes = _figure(math.ceil(len(panels) / ncols), ncols, 4.2, 3.2)
     colors = [f"C{i}" for i in range(len(data))]
-    for ax, (key, name, ylabel) in zip(axes, PAPER_PANELS):
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    for ax, (key, name, ylabel) in zip(axes, panels):
         drawn = False
         for color, (label, (it, series, _)) in zip(colors, data.items()):
             if key in series:

@@ -21,7 +21,6 @@ trained at least as far, else the run directory (which has trained further since
 
 from __future__ import annotations
 
-import gzip
 import json
 import time
 from pathlib import Path
@@ -164,9 +163,7 @@ def _read_json(path: Path) -> dict | None:
 
 def read_gz_metrics(path: Path) -> list[dict]:
     """The rows of a gzipped metrics JSON-lines file (a kept run's metrics.jsonl.gz)."""
-    with gzip.open(path, "rt") as f:
-        rows = [json.loads(line) for line in f if line.strip()]
-    return sorted(rows, key=lambda r: r[M.ITERATION])
+    return sorted(M.read_metrics(path), key=lambda r: r[M.ITERATION])
 
 
 def read_run_dir(run_dir: Path) -> RunRecord:
