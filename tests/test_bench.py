@@ -111,7 +111,9 @@ def test_update_variants_are_timed_and_checked_against_the_first(tmp_path, capsy
     variants = ["recurrence=scan", "recurrence=fused,hoist_input=true,scan_unroll=2", "lambda_rec=0"]
     if jax.default_backend() != "gpu":
         variants.append("recurrence=cudnn")
-    args = [a for a in ARGS if a != "--no-split"]
+    tiny = ["network.lstm_size=8", "network.trunk_size=8", "network.head_sizes=(8,)", "network.decoder_sizes=(8,)",
+            "network.critic_lstm_size=8", "network.critic_sizes=(8,)"]
+    args = [a for a in ARGS if a != "--no-split"] + tiny
     assert B.main(["update", *args, "--variants", *variants, "--json", str(out)]) == 0
     assert "params differ by" in capsys.readouterr().out
     results = json.loads(out.read_text())["results"]
