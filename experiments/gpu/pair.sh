@@ -5,7 +5,7 @@
 # TRAIN_ARGS: extra train arguments (a CPU dry run: SETUP=0 TRAIN_ARGS="--preset smoke --iterations 2" CHUNK=1).
 # RUNS: NAME:SETTINGS entries, SETTINGS comma-separated --set items (empty: the defaults); a run dir
 # left on the warm machine is resumed. COMMON_SET: --set items of every run (space-separated).
-# What comes back under $OUT: NAME.train.log and NAME.metrics.jsonl (copied as they grow) and
+# What comes back under $OUT: NAME.train.log, NAME.config.json and NAME.metrics.jsonl (copied as they grow) and
 # results.tar (each run's config.json, metrics.jsonl, plots, logs).
 set -u
 mkdir -p runs
@@ -24,7 +24,8 @@ for e in "${entries[@]}"; do
       --set chunk=${CHUNK:-10} checkpoint_every=50 ${COMMON_SET:-} ${sets//,/ } 2>&1 | quiet | tee -a "runs/$name.train.log" > "$OUT/$name.train.log" ) &
   pids+=($!)
 done
-( while sleep 10; do for name in "${names[@]}"; do cp "runs/$name/metrics.jsonl" "$OUT/$name.metrics.jsonl" 2>/dev/null; done; done ) &
+( while sleep 10; do for name in "${names[@]}"; do cp "runs/$name/metrics.jsonl" "$OUT/$name.metrics.jsonl" 2>/dev/null
+    cp "runs/$name/config.json" "$OUT/$name.config.json" 2>/dev/null; done; done ) &
 copier=$!
 wait "${pids[@]}"
 kill $copier 2>/dev/null
