@@ -146,7 +146,7 @@ def _run_phases(args: argparse.Namespace, cfg: C.TrainConfig, phases: Sequence[s
     if "train" in phases:
         _run_train(args, cfg, iters, ks, report, finish)
     if "update" in phases:
-        finish(bench_update(cfg, args.variants, args.reps))
+        bench_update(cfg, args.variants, args.reps, on_result=finish)
 
 
 def run(args: argparse.Namespace, json_path: str | Path | None = None) -> dict[str, Any]:

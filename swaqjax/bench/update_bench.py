@@ -15,7 +15,7 @@ the step's size is a different update.
 from __future__ import annotations
 
 import gc
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -59,9 +59,14 @@ def _skipped(cfg: C.TrainConfig, variant: str, why: str) -> dict[str, Any]:
             "iterations": 1, "error": why}
 
 
-def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS, reps: int = 3) -> list[dict[str, Any]]:
+def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS, reps: int = 3,
+                 on_result: Callable[[list[dict[str, Any]]], None] | None = None) -> list[dict[str, Any]]:
     """One result per variant: the update alone timed `reps` times (median) from one rollout of
-    `cfg` (its N envs x T steps), with its parameter difference from the first variant."""
+    `cfg` (its N envs x T steps), with its parameter difference from the first variant.
+
+    `on_result([result])` is called as each variant ends (the bench rewrites its JSON then, so a
+    time-boxed run keeps the variants it finished). A variant that fails to compile or run (a
+    GPU-only kernel on a card it does not support) is an entry with `error`, and the next one runs."""
     configs = [C.validate(C.apply_overrides(cfg, variant_overrides(v))) for v in variants]
     n, t = cfg.env.num_envs, cfg.ppo.num_steps
     log(f"update {cfg.robot}/{cfg.method} N={n} T={t}: building the trainer and one rollout")
@@ -70,16 +75,27 @@ def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS,
     key = jax.random.key(cfg.seed + 1)
     _, traj, _, last_value = jax.jit(lambda s: collect(trainer, s, key))(ts)
     results, first = [], None
+
+    def done(entry: dict[str, Any]) -> None:
+        results.append(entry)
+        if on_result is not None:
+            on_result([entry])
+
     for variant, vcfg in zip(variants, configs):
         if vcfg.ppo.recurrence == "cudnn" and jax.default_backend() != "gpu":
-            results.append(_skipped(cfg, variant, f"cuDNN needs a CUDA GPU (backend {jax.default_backend()})"))
+            done(_skipped(cfg, variant, f"cuDNN needs a CUDA GPU (backend {jax.default_backend()})"))
             continue
         tr = trainer._replace(cfg=vcfg)
         fn = jax.jit(lambda s, tj, lv, tr=tr: learn(tr, s, tj, lv, key)[0].params)
-        params, _, timing, _ = measure(fn, (ts, traj, last_value), reps, carry=None, what=f"update [{variant}]")
+        try:
+            params, _, timing, _ = measure(fn, (ts, traj, last_value), reps, carry=None, what=f"update [{variant}]")
+        except Exception as err:  # noqa: BLE001 - a benchmark reports a variant that cannot run and goes on
+            log(f"update [{variant}]: failed: {type(err).__name__}: {err}")
+            done(_skipped(cfg, variant, f"{type(err).__name__}: {str(err)[:400]}"))
+            continue
         first = params if first is None else first
         base = results[0]["seconds"]["median"] if results and "seconds" in results[0] else None
-        results.append({
+        done({
             "phase": "update", "impl": trainer.env.impl, "variant": variant, "overrides": variant_overrides(variant),
             "num_envs": n, "num_steps": t, "batch": cfg.batch_size, "iterations": 1, "reps": max(reps, 2),
             "robot": cfg.robot, "method": cfg.method, "physics": physics_info(cfg, trainer.env.impl),
@@ -90,11 +106,9 @@ def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS,
             "update_s": timing.median, "transitions_per_s": timing.rate(cfg.batch_size),
             "over_first": None if base is None else base / timing.median,
             "max_param_diff": _max_abs_diff(params, first), "max_param_step": _max_abs_diff(first, ts.params),
+            "memory": device_memory(jax.local_devices()[:1]),
         })
         del params
-    results_mem = device_memory(jax.local_devices()[:1])
-    for r in results:
-        r["memory"] = results_mem
     del ts, traj, last_value, first
     gc.collect()
     return results
