@@ -93,7 +93,7 @@ def markdown(table: Mapping[str, Sequence[Mapping]], keys: Sequence[str]) -> str
 
 
 def compare(runs: Mapping[str, Path], keys: Sequence[str] = DEFAULT_KEYS, every: int = 100,
-            out: Path | None = None, smooth: int = 20) -> dict[str, list[dict]]:
+            out: Path | None = None, smooth: int = 20, title: str = "") -> dict[str, list[dict]]:
     """Block means of each run (see `block_means`) of the `keys` some run has (the others are left
     out); with `out`, compare.md/.json/.png written there."""
     if not runs:
@@ -113,7 +113,8 @@ def compare(runs: Mapping[str, Path], keys: Sequence[str] = DEFAULT_KEYS, every:
         (out / "compare.md").write_text(markdown(table, keys) + "\n")
         (out / "compare.json").write_text(json.dumps({"every": every, "runs": {k: str(v) for k, v in runs.items()},
                                                       "blocks": table}, indent=1))
-        plot_comparison(runs, out / "compare.png", title="", smooth=smooth, panels=LEARNING_PANELS)
+        plot_comparison(runs, out / "compare.png", title=title or " vs ".join(runs), smooth=smooth,
+                        panels=LEARNING_PANELS)
     return table
 
 
@@ -124,10 +125,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--keys", nargs="+", default=list(DEFAULT_KEYS), help="metrics to tabulate")
     p.add_argument("--out", type=Path, help="write compare.md, compare.json and compare.png here")
     p.add_argument("--smooth", type=int, default=20, help="moving-average window of the curves (iterations)")
+    p.add_argument("--title", default="", help="the figure's title (default: the labels)")
     a = p.parse_args(argv)
     try:
         runs = parse_runs(a.runs)
-        table = compare(runs, a.keys, a.every, a.out, a.smooth)
+        table = compare(runs, a.keys, a.every, a.out, a.smooth, a.title)
     except (ValueError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
