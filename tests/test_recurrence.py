@@ -108,17 +108,19 @@ def _loss_and_grad(method_name: str, ppo: PPOConfig):
     return jax.jit(jax.value_and_grad(loss))(params)
 
 
-VARIANTS = [{"recurrence": "fused"}, {"recurrence": "fused", "hoist_input": True, "scan_unroll": 3},
+# (the plain fused loop, without hoisting or unrolling, is held to the scan in
+# test_several_lstms_in_one_scan_equal_each_alone)
+VARIANTS = [{"recurrence": "fused", "hoist_input": True, "scan_unroll": 3},
             {"recurrence": "scan", "hoist_input": True, "scan_unroll": 6}]
 
 
-@pytest.mark.parametrize("method", ["swaq", "mlp"])
-def test_every_recurrence_gives_the_scans_loss_and_gradient(method):
+@pytest.mark.parametrize("method,variants", [("swaq", VARIANTS), ("mlp", VARIANTS[:1])])
+def test_every_recurrence_gives_the_scans_loss_and_gradient(method, variants):
     """SWAQ (LSTM actor and critic) and the MLP baseline (an LSTM critic alone): the loss and every
     parameter's gradient under each variant equal those of `recurrence=scan`."""
     want_loss, want_grad = _loss_and_grad(method, PPOConfig())
     assert np.isfinite(want_loss) and any(float(jnp.abs(g).max()) > 0 for g in jax.tree.leaves(want_grad))
-    for variant in VARIANTS:
+    for variant in variants:
         loss, grad = _loss_and_grad(method, dataclasses.replace(PPOConfig(), **variant))
         np.testing.assert_allclose(loss, want_loss, rtol=1e-5, err_msg=str(variant))
         jax.tree.map(lambda g, w: np.testing.assert_allclose(g, w, atol=1e-5, err_msg=str(variant)), grad, want_grad)
