@@ -51,6 +51,7 @@ from swaqjax.interrupt import Interrupts
 # the host loop's public names, also importable from here as before it moved to swaqjax.loop
 from swaqjax.loop import TrainingDiverged, TrainingInterrupted, clipped_reward_warning, resolve_chunk  # noqa: F401
 from swaqjax.methods import get_method, make_networks, target_slices
+from swaqjax.networks.cudnn_lstm import on_cuda
 from swaqjax.robots import get_robot
 from swaqjax.types import TrainState
 
@@ -80,6 +81,9 @@ def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = Non
     if cfg.ppo.recurrence == "cudnn" and seeds > 1:
         raise ValueError("config ppo.recurrence = 'cudnn' cannot run several seeds in one program (cuDNN's LSTM "
                          "has no vmap rule): use ppo.recurrence=fused or scan with --seeds")
+    if cfg.ppo.recurrence == "cudnn" and not on_cuda():
+        raise ValueError(f"config ppo.recurrence = 'cudnn' needs a CUDA GPU (this JAX backend is "
+                         f"{jax.default_backend()!r}): use ppo.recurrence=scan or fused")
     if cfg.env.num_envs % len(devices):
         raise ValueError(f"config env.num_envs = {cfg.env.num_envs} must be a multiple of the "
                          f"{len(devices)} devices it is sharded over")

@@ -140,10 +140,11 @@ def test_the_replayed_lstm_is_the_one_the_loss_reads():
 
 @pytest.mark.skipif(jax.default_backend() == "gpu", reason="cuDNN runs here")
 def test_cudnn_off_a_gpu_says_what_to_use():
-    policy, params, batch, index = _policy_and_batch("mlp")
-    ppo = dataclasses.replace(PPOConfig(), recurrence="cudnn")
+    from swaqjax.train import build_trainer
+
+    cfg = C.apply_overrides(C.preset("go1", name="smoke"), ["env.num_envs=4", "ppo.recurrence=cudnn"])
     with pytest.raises(ValueError, match=r"ppo.recurrence = 'cudnn' needs a CUDA GPU.*scan or fused"):
-        U.loss_fn(params, policy, batch, params["actor"]["params"]["log_std"], index, jnp.ones(index.shape), ppo)
+        build_trainer(cfg)
 
 
 @pytest.mark.parametrize("override,field", [("ppo.recurrence=loop", "ppo.recurrence"),

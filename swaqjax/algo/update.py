@@ -61,10 +61,7 @@ def _lstm_outputs(params: dict, policy: Policy, batch: Batch, actor_in: jax.Arra
         seqs["critic"] = (params["critic"]["params"]["lstm"], batch.critic_carry, tr.obs["critic"])
     if not seqs:
         return {}
-    if cfg.recurrence == "cudnn":
-        if jax.default_backend() != "gpu":
-            raise ValueError(f"config ppo.recurrence = 'cudnn' needs a CUDA GPU (this JAX backend is "
-                             f"{jax.default_backend()!r}): use ppo.recurrence=scan or fused")
+    if cfg.recurrence == "cudnn":  # a CUDA GPU: build_trainer refuses it elsewhere
         return {k: segmented_lstm(p, c, x, tr.is_first, max_segments=cfg.cudnn_max_segments)[1]
                 for k, (p, c, x) in seqs.items()}
     opts = {"unroll": cfg.scan_unroll, "hoist_input": cfg.hoist_input}

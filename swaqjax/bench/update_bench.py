@@ -24,6 +24,7 @@ from swaqjax import config as C
 from swaqjax.bench.system import physics_info
 from swaqjax.bench.timing import device_memory, log, measure
 from swaqjax.bench.train_bench import placed_state
+from swaqjax.networks.cudnn_lstm import on_cuda
 from swaqjax.train import build_trainer, collect, learn
 
 # comma-separated ppo.* settings; the first is the reference (today's default path)
@@ -82,7 +83,7 @@ def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS,
             on_result([entry])
 
     for variant, vcfg in zip(variants, configs):
-        if vcfg.ppo.recurrence == "cudnn" and jax.default_backend() != "gpu":
+        if vcfg.ppo.recurrence == "cudnn" and not on_cuda():
             done(_skipped(cfg, variant, f"cuDNN needs a CUDA GPU (backend {jax.default_backend()})"))
             continue
         tr = trainer._replace(cfg=vcfg)
@@ -93,7 +94,8 @@ def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS,
             log(f"update [{variant}]: failed: {type(err).__name__}: {err}")
             done(_skipped(cfg, variant, f"{type(err).__name__}: {str(err)[:400]}"))
             continue
-        first = params if first is None else first
+        if first is None:  # the reference: the first variant that ran, and the step it took from ts
+            first, step = params, _max_abs_diff(params, ts.params)
         base = results[0]["seconds"]["median"] if results and "seconds" in results[0] else None
         done({
             "phase": "update", "impl": trainer.env.impl, "variant": variant, "overrides": variant_overrides(variant),
@@ -105,7 +107,7 @@ def bench_update(cfg: C.TrainConfig, variants: Sequence[str] = DEFAULT_VARIANTS,
             "compile_s": timing.compile_s, "warmup_s": timing.warmup_s, "seconds": timing.summary(),
             "update_s": timing.median, "transitions_per_s": timing.rate(cfg.batch_size),
             "over_first": None if base is None else base / timing.median,
-            "max_param_diff": _max_abs_diff(params, first), "max_param_step": _max_abs_diff(first, ts.params),
+            "max_param_diff": _max_abs_diff(params, first), "max_param_step": step,
             "memory": device_memory(jax.local_devices()[:1]),
         })
         del params

@@ -103,7 +103,8 @@ def cudnn_precision(setting: str | None) -> str:
     return "highest" if setting in _FULL_F32 else "high"
 
 
-def _on_cuda() -> bool:
+def on_cuda() -> bool:
+    """Whether this JAX backend can run the cuDNN kernel (a CUDA GPU)."""
     return jax.default_backend() in ("gpu", "cuda")
 
 
@@ -128,7 +129,7 @@ def check_kernel(kernel: str) -> None:
     """ValueError unless `kernel` is one of KERNELS and can run here ("cudnn": a CUDA GPU)."""
     if kernel not in _KERNELS:
         raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
-    if kernel == "cudnn" and not _on_cuda():
+    if kernel == "cudnn" and not on_cuda():
         raise ValueError(f"kernel='cudnn' needs a CUDA GPU (JAX's default backend is "
                          f"{jax.default_backend()!r}); use kernel='reference' elsewhere")
 

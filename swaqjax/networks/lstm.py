@@ -105,8 +105,8 @@ def lstm_sequence(params: Mapping[str, jax.Array], carry: LSTMCarry, xs: jax.Arr
 
 
 def lstm_sequences(params: Sequence[Mapping[str, jax.Array]], carries: Sequence[LSTMCarry],
-                       xs: Sequence[jax.Array], resets: jax.Array, *, unroll: int = 1,
-                       hoist_input: bool = False) -> tuple[tuple[LSTMCarry, jax.Array], ...]:
+                   xs: Sequence[jax.Array], resets: jax.Array, *, unroll: int = 1,
+                   hoist_input: bool = False) -> tuple[tuple[LSTMCarry, jax.Array], ...]:
     """Several LSTMs over sequences of the same envs in ONE `lax.scan` (e.g. the actor's and the
     critic's in the update: one loop of T steps instead of two, forward and backward).
 
