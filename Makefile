@@ -46,8 +46,11 @@ tensorboard: setup  # the viewer is not a dependency: installed on first use
 	$(BIN)/python -c "import tensorboard" 2>/dev/null || $(BIN)/pip install -q tensorboard==2.21.0
 	$(BIN)/tensorboard --logdir runs
 
+# the suite in TEST_WORKERS processes (pytest-xdist), each test file in one of them so that its module
+# fixtures (a trained smoke run, say) are built once; TEST_WORKERS=0: in this process
+TEST_WORKERS ?= 2
 test: setup
-	JAX_PLATFORMS=cpu $(BIN)/python -m pytest
+	JAX_PLATFORMS=cpu $(BIN)/python -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile)
 
 assets: setup
 	$(BIN)/python -m swaqjax.robots.build --all

@@ -7,6 +7,8 @@ child processes. JAX's in-memory cache is keyed by the Python function, so each 
 compiles again; its persistent cache is keyed by the program, so the second compile of the same
 program anywhere in the session (child processes inherit the variable) is a file read. A fresh
 directory per session, unless JAX_COMPILATION_CACHE_DIR is set: nothing is reused across runs.
+Under pytest-xdist (`make test`: two workers, a test file per worker) the controller sets it before
+the workers start, so they share it.
 
 `tiny_run`: a run directory of a tiny Go1 SWAQ config (LSTM 16) whose checkpoint 0 holds
 random parameters of the run's shapes and zeros for the rest of the train state: what the export
