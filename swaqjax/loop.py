@@ -20,6 +20,7 @@ config or of a missing dir, a fresh start over checkpoints).
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 from typing import Any, Callable, NamedTuple, Sequence
@@ -60,7 +61,7 @@ class Run:
     label: str = ""
     writer: MetricsWriter | None = None
     board: TensorBoardWriter | None = None
-    warned: bool = False  # the clipped-reward warning was given
+    warned: set[str] = dataclasses.field(default_factory=set)  # the warnings given ("clipped", "std")
 
 
 class Program(NamedTuple):
@@ -144,6 +145,24 @@ def clipped_reward_warning(rows: Sequence[dict]) -> str | None:
             f"up{f' (now {std:.2f})' if std is not None else ''}. See docs/TRAINING.md, 'When most rewards are clipped'.")
 
 
+# the action std, as a multiple of its initial exp(network.init_log_std), above which training warns once
+STD_WARN_FACTOR = 2.0
+
+
+def action_std_warning(rows: Sequence[dict], initial_std: float, entropy_coef: float) -> str | None:
+    """The warning to log when a chunk ends with the policy's action std at or above
+    STD_WARN_FACTOR x its initial value, else None. A policy that learns narrows its std (the
+    Go1 on a GPU: 1.0 -> 1.3 -> 0.8); one that climbs is driven by the entropy bonus alone."""
+    std = rows[-1].get(M.ACTION_STD)
+    if std is None or not math.isfinite(std) or std < STD_WARN_FACTOR * initial_std:
+        return None
+    return (f"\nwarning: the policy's action std is {std:.2f} at iteration {rows[-1]['iteration']}, "
+            f"{std / initial_std:.1f} x its initial {initial_std:.2f}: the policy gradient no longer holds it "
+            f"against the entropy bonus (ppo.entropy_coef={entropy_coef:g}), so more and more of each action is "
+            "noise. The reward carries little signal: read reward/* and ppo/zero_reward_frac, and see "
+            "docs/TRAINING.md, 'When most rewards are clipped' (a smaller ppo.entropy_coef is one of its knobs).")
+
+
 def kept_text(runs: Sequence[Run], saved: int | None, resume_command: str) -> str:
     """What an abort keeps: the checkpoint(s) of iteration `saved`, and how to go on."""
     if saved is None:
@@ -221,13 +240,17 @@ def _record(runs: Sequence[Run], per_run: Sequence[list[dict]]) -> None:
             r.board.write(rows)
 
 
-def _warn_clipped(runs: Sequence[Run], per_run: Sequence[list[dict]], log: Any) -> None:
-    """The clipped-reward warning, once per run (naming the run in a group)."""
+def _warn(cfg: C.TrainConfig, runs: Sequence[Run], per_run: Sequence[list[dict]], log: Any) -> None:
+    """The clipped-reward and the action-std warnings, each once per run (naming the run in a group)."""
+    initial_std = math.exp(cfg.network.init_log_std)
+    checks = {"clipped": clipped_reward_warning,
+              "std": lambda rows: action_std_warning(rows, initial_std, cfg.ppo.entropy_coef)}
     for r, rows in zip(runs, per_run):
-        warning = None if r.warned else clipped_reward_warning(rows)
-        if warning:
-            log(warning.replace("\nwarning:", f"\nwarning ({r.label}, {r.dir}):") if r.label else warning)
-            r.warned = True
+        for name, check in checks.items():
+            warning = None if name in r.warned else check(rows)
+            if warning:
+                log(warning.replace("\nwarning:", f"\nwarning ({r.label}, {r.dir}):") if r.label else warning)
+                r.warned.add(name)
 
 
 def run(cfg: C.TrainConfig, ts: Any, start: int, runs: Sequence[Run], program: Program, stop: Interrupts,
@@ -291,7 +314,7 @@ def run(cfg: C.TrainConfig, ts: Any, start: int, runs: Sequence[Run], program: P
                 progress[0].close()
                 log(console.first_timing(cfg, seconds / length, compile_s, cfg.iterations - it, backend,
                                          runs=len(runs)))
-            _warn_clipped(runs, per_run, log)
+            _warn(cfg, runs, per_run, log)
             if it % cfg.checkpoint_every == 0 or it == cfg.iterations:
                 save()
             stop.announce()
