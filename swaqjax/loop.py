@@ -7,6 +7,8 @@ how to cut its state and metrics into the runs'. Between two chunks the host onl
 
 * writes every run's `metrics.jsonl` rows and TensorBoard events (`chunk_to_rows` of its slice),
 * prints one progress line for the group (iteration, ETA, per-run return and terrain level),
+* warns, once per run and session, when nearly every step reward was clipped to 0 or the
+  action std has doubled (a reward that carries no signal),
 * checkpoints every run at the same iteration (each run dir is a normal single run's),
 * stops every run at the same iteration, checkpoint saved, on Ctrl-C (swaqjax.interrupt), at the
   time limit, or on a NaN in any run's loss; and every run, keeping nothing of the chunk, on an
