@@ -49,8 +49,7 @@ from swaqjax.env.backend import (overflow_flags, raise_on_overflow, resolve_impl
                                  with_resolved_impl)
 from swaqjax.interrupt import Interrupts
 # the host loop's public names, also importable from here as before it moved to swaqjax.loop
-from swaqjax.loop import (  # noqa: F401
-    TrainingDiverged, TrainingInterrupted, action_std_warning, clipped_reward_warning, resolve_chunk)
+from swaqjax.loop import TrainingDiverged, TrainingInterrupted, clipped_reward_warning, resolve_chunk  # noqa: F401
 from swaqjax.methods import get_method, make_networks, target_slices
 from swaqjax.networks.cudnn_lstm import on_cuda
 from swaqjax.robots import get_robot

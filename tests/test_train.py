@@ -40,6 +40,7 @@ import numpy as np
 import pytest
 
 from swaqjax import config as C
+from swaqjax import loop as L
 from swaqjax import seeds as S
 from swaqjax import train as T
 from swaqjax.algo import update as U
@@ -727,24 +728,22 @@ def test_clipped_reward_warning_only_when_nearly_all_steps_are_clipped():
 
 
 def test_action_std_warning_when_the_std_has_doubled_once_per_run_and_named_in_a_group():
-    from swaqjax import loop as L
-
     rows = lambda std, first=300: [{"iteration": first + i, "policy/action_std": std,  # noqa: E731
                                     "ppo/zero_reward_frac": 0.2} for i in range(10)]
-    w = T.action_std_warning(rows(2.6), initial_std=1.0, entropy_coef=0.01)
+    w = L.action_std_warning(rows(2.6), initial_std=1.0, entropy_coef=0.01)
     assert w and "2.60 at iteration 309" in w and "2.6 x" in w and "ppo.entropy_coef=0.01" in w
-    assert T.action_std_warning(rows(1.3), 1.0, 0.01) is None  # the Go1 that learned peaked at 1.3
-    assert T.action_std_warning(rows(1.3), 0.6, 0.01)  # measured against the configured initial std
-    assert T.action_std_warning(rows(float("nan")), 1.0, 0.01) is None  # a NaN row is the NaN stop's
-    assert T.action_std_warning([{"iteration": 0}], 1.0, 0.01) is None
+    assert L.action_std_warning(rows(1.3), 1.0, 0.01) is None  # the Go1 that learned peaked at 1.3
+    assert L.action_std_warning(rows(1.3), 0.6, 0.01)  # measured against the configured initial std
+    assert L.action_std_warning(rows(float("nan")), 1.0, 0.01) is None  # a NaN row is the NaN stop's
+    assert L.action_std_warning([{"iteration": 0}], 1.0, 0.01) is None
     # through the loop: each warning once per run, a group's naming its run
-    cfg = C.apply_overrides(_CFG, ["network.init_log_std=0"])
+    assert math.exp(_CFG.network.init_log_std) == 1.0
     runs = [L.Run(Path("runs/g_s0"), ckpt=None, label="seed 0"), L.Run(Path("runs/g_s1"), ckpt=None, label="seed 1")]
     logged = []
     for _ in range(3):
-        L._warn(cfg, runs, [rows(3.0), rows(1.1)], logged.append)
+        L._warn(_CFG, runs, [rows(3.0), rows(1.1)], logged.append)
     assert len(logged) == 1 and "warning (seed 0, runs/g_s0): the policy's action std is 3.00" in logged[0]
-    L._warn(cfg, runs, [[{**r, "ppo/zero_reward_frac": 0.99} for r in rows(3.0)], rows(1.1)], logged.append)
+    L._warn(_CFG, runs, [[{**r, "ppo/zero_reward_frac": 0.99} for r in rows(3.0)], rows(1.1)], logged.append)
     assert len(logged) == 2 and "clipped to 0" in logged[1] and runs[0].warned == {"std", "clipped"} and not runs[1].warned
 
 
