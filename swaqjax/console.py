@@ -17,9 +17,9 @@ from swaqjax import seeds as S
 from swaqjax.checkpoint import Checkpointer
 
 RUNS_DIR = Path("runs")
-# the measured GPU reference (docs/RESULTS.md): Go1 SWAQ paper protocol on one H100
-H100_TRANSITIONS_PER_S = 215_000
-H100_PROTOCOL_MIN = 46
+# the measured GPU reference (docs/RESULTS.md, third session): SWAQ, the paper protocol on one H100,
+# per robot: (transitions/s, minutes for 6000 iterations)
+H100_REFERENCE = {"go1": (215_000, 46), "g1": (131_000, 74)}
 # below this batch, per-call overhead dominates a CPU's rate: no extrapolation to the paper's batch
 MIN_BATCH_TO_EXTRAPOLATE = 4096
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
@@ -179,9 +179,11 @@ def first_timing(cfg: C.TrainConfig, seconds_per_iteration: float, compile_s: fl
             hours = runs * paper.iterations * paper.batch_size / rate / 3600
             text += (f"; the paper protocol ({paper.iterations} x {paper.batch_size:,}"
                      f"{f' for each of the {runs} seeds' if runs > 1 else ''}) would need ~{hours:,.0f} h here")
-        text += (f". One H100 trains the paper protocol at ~{H100_TRANSITIONS_PER_S // 1000}k transitions/s in "
-                 f"{H100_PROTOCOL_MIN} min (docs/RESULTS.md; pip install -e \".[cuda]\"). "
-                 "Ctrl-C stops after the running iteration, with a checkpoint.")
+        if cfg.robot in H100_REFERENCE:
+            per_s, minutes = H100_REFERENCE[cfg.robot]
+            text += (f". One H100 trains the {cfg.robot}'s paper protocol at ~{per_s // 1000}k transitions/s in "
+                     f"{minutes} min (docs/RESULTS.md; pip install -e \".[cuda]\")")
+        text += ". Ctrl-C stops after the running iteration, with a checkpoint."
     return text
 
 
