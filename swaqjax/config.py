@@ -17,12 +17,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+from pathlib import Path
 from typing import Any, Sequence
 
 from swaqjax.env.backend import resolve_impl
 from swaqjax.methods import get_method
 from swaqjax.robots import get_robot
 from swaqjax.settings import (
+    ALL_REWARD_TERMS,
+    EXTRA_REWARD_TERMS,
     RECURRENCES,
     REWARD_TERMS,
     TERRAIN_TYPES,
@@ -41,9 +44,9 @@ from swaqjax.settings import (
 )
 
 __all__ = [
-    "PRESETS", "REWARD_TERMS", "TERRAIN_TYPES", "CommandConfig", "EnvConfig", "NetworkConfig", "NoiseConfig",
+    "ALL_REWARD_TERMS", "EXTRA_REWARD_TERMS", "PRESETS", "REWARD_TERMS", "TERRAIN_TYPES", "CommandConfig", "EnvConfig", "NetworkConfig", "NoiseConfig",
     "PPOConfig", "PhysicsConfig", "RandomizationConfig", "RewardConfig", "TerrainConfig", "TrainConfig",
-    "apply_overrides", "from_dict", "preset", "to_dict", "validate",
+    "apply_overrides", "from_dict", "preset", "read_override_file", "to_dict", "validate",
 ]
 
 # --------------------------------------------------------------------------------------
@@ -136,8 +139,24 @@ def _parse(text: str, typ: Any, field: str, current: Any = None) -> Any:
     raise ValueError(f"{field}: overriding fields of type {typ} is not supported")
 
 
+def read_override_file(path: str | Path) -> list[str]:
+    """The `dotted.path=value` lines of an override file (`--set @FILE`): one per line, blank lines
+    and `#` comments skipped (experiments/rewards/ holds the known-good reward settings)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ValueError(f"override file {str(path)!r} cannot be read ({e.strerror}): --set @FILE takes a file "
+                         "of dotted.path=value lines, e.g. @experiments/rewards/unitree_rl_gym_g1.set") from None
+    lines = (line.split("#", 1)[0].strip() for line in text.splitlines())
+    return [line for line in lines if line]
+
+
 def apply_overrides(cfg: Any, overrides: Sequence[str]) -> Any:
-    """Return `cfg` with each `dotted.path=value` applied; unknown paths raise ValueError."""
+    """Return `cfg` with each `dotted.path=value` applied in order; `@FILE` applies the lines of an
+    override file at its place (`read_override_file`). Unknown paths raise ValueError."""
+    overrides = [line for item in overrides
+                 for line in (read_override_file(item[1:]) if item.startswith("@") else [item])]
     for item in overrides:
         if "=" not in item:
             raise ValueError(f"override {item!r} is not of the form dotted.path=value (e.g. ppo.learning_rate=3e-4)")
@@ -231,6 +250,8 @@ def _check_rewards(r: RewardConfig) -> None:
     _require(not (r.negative_sigma > 0 and r.only_positive_total), "env.rewards.negative_sigma",
              "0 while env.rewards.only_positive_total is true (the exp form replaces the clip: set "
              "env.rewards.only_positive_total=false too)", r.negative_sigma)
+    _require(r.base_height_target >= 0, "env.rewards.base_height_target", ">= 0 m (0: the robot's standing height)",
+             r.base_height_target)
 
 
 def _check_physics(p: PhysicsConfig) -> None:

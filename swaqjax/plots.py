@@ -189,9 +189,9 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
     fig.suptitle(f"Losses and optimiser{suffix}")
     figures["losses.png"] = fig
 
-    from swaqjax.settings import REWARD_TERMS
+    from swaqjax.settings import ALL_REWARD_TERMS
 
-    order = {f"{M.REWARD_PREFIX}{t}": n for n, t in enumerate(REWARD_TERMS)}  # the paper's table order
+    order = {f"{M.REWARD_PREFIX}{t}": n for n, t in enumerate(ALL_REWARD_TERMS)}  # the paper's table order, then the extras
     terms = sorted((k for k in series if k.startswith(M.REWARD_PREFIX)), key=lambda k: (order.get(k, len(order)), k))
     ncols = min(5, max(len(terms), 1))
     nrows = max(math.ceil(len(terms) / ncols), 1)

@@ -57,7 +57,8 @@ class TerrainConfig:
 
 @dataclasses.dataclass(frozen=True)
 class RewardConfig:
-    """The paper's reward table (19 terms). Each term is multiplied by the control dt.
+    """The paper's reward table (19 terms) and five extra terms, weight 0 unless set (not in the
+    paper: they let the reward be a known-good setup's). Each term is multiplied by the control dt.
 
     Signs are carried by the weights as in the paper: penalties have negative weights and
     non-negative terms. Shape parameters (sigmas, targets) follow Margolis & Agrawal 2023 and
@@ -83,6 +84,13 @@ class RewardConfig:
     feet_force: float = -2e-3
     feet_flat_orientation: float = -2.5
     feet_height: float = -200.0
+    # terms outside the paper's table (EXTRA_REWARD_TERMS), off by default: with them the reward can be
+    # set to a known-good setup's (unitree_rl_gym's G1: experiments/rewards/unitree_rl_gym_g1.set)
+    alive: float = 0.0
+    feet_contact_phase: float = 0.0
+    base_height: float = 0.0
+    hip_pos: float = 0.0
+    joint_vel: float = 0.0
     # shape parameters
     tracking_sigma: float = 0.25  # [m^2/s^2] / [rad^2/s^2]
     gait_force_sigma: float = 100.0  # [N^2]
@@ -90,6 +98,7 @@ class RewardConfig:
     gait_kappa: float = 0.07  # smoothing of the desired contact schedule
     feet_distance_sigma: float = 0.5  # [m] std of the feet-distance kernel (docs/DESIGN.md: measured choice)
     feet_height_target: float = 0.1  # [m] swing-foot clearance over the terrain
+    base_height_target: float = 0.0  # [m] base over the terrain under it; 0: the robot's standing height
     soft_joint_limit: float = 0.9  # fraction of the joint range that is free
     stumble_ratio: float = 5.0  # |F_xy| > ratio * |F_z| is a stumble
     only_positive_total: bool = True  # legged_gym's only_positive_rewards: clip the sum (bar termination) at 0
@@ -100,8 +109,8 @@ class RewardConfig:
     negative_sigma: float = 0.0  # [reward per step]
 
     def weights(self) -> dict[str, float]:
-        """Term name -> weight, in table order."""
-        return {name: getattr(self, name) for name in REWARD_TERMS}
+        """Term name -> weight: the paper's table order, then the extra terms (`ALL_REWARD_TERMS`)."""
+        return {name: getattr(self, name) for name in ALL_REWARD_TERMS}
 
 
 REWARD_TERMS = (
@@ -125,6 +134,10 @@ REWARD_TERMS = (
     "feet_flat_orientation",
     "feet_height",
 )
+# Terms that are not in the paper's table, weight 0 unless set: unitree_rl_gym's G1 reward has them
+# (`alive`, its `contact` as `feet_contact_phase`, `base_height`, `hip_pos`, `dof_vel` as `joint_vel`)
+EXTRA_REWARD_TERMS = ("alive", "feet_contact_phase", "base_height", "hip_pos", "joint_vel")
+ALL_REWARD_TERMS = REWARD_TERMS + EXTRA_REWARD_TERMS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -24,7 +25,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from swaqjax.config import REWARD_TERMS, TERRAIN_TYPES, RewardConfig, apply_overrides, preset, validate
+from swaqjax.config import ALL_REWARD_TERMS, REWARD_TERMS, TERRAIN_TYPES, RewardConfig, apply_overrides, preset, validate
 from swaqjax.env import commands as cmd
 from swaqjax.env import randomize as dr
 from swaqjax.env.backend import warp_status
@@ -211,9 +212,9 @@ def _assert_state_shapes(state, sizes):
 
 
 def test_metric_keys_cover_every_reward_term():
-    """METRIC_KEYS logs each of the 19 reward terms plus the episode statistics."""
-    assert len(REWARD_TERMS) == 19
-    assert [k for k in METRIC_KEYS if k.startswith("reward/")] == [f"reward/{t}" for t in REWARD_TERMS]
+    """METRIC_KEYS logs each of the 19 reward terms (then the 5 extra ones) plus the episode statistics."""
+    assert len(REWARD_TERMS) == 19 and ALL_REWARD_TERMS[:19] == REWARD_TERMS and len(ALL_REWARD_TERMS) == 24
+    assert [k for k in METRIC_KEYS if k.startswith("reward/")] == [f"reward/{t}" for t in ALL_REWARD_TERMS]
     assert {"episode/return", "episode/length", "episode/terminated", "episode/truncated"} <= set(METRIC_KEYS)
 
 
@@ -383,7 +384,7 @@ def _ctx(**kw) -> RewardContext:
         foot_gravity=jnp.tile(jnp.array([0.0, 0.0, -1.0]), (NF, 1)),
         feet_y=jnp.array([0.15, -0.15, 0.15, -0.15]), feet_y_target=jnp.array([0.15, -0.15, 0.15, -0.15]),
         desired_contact=jnp.array([1.0, 1.0, 0.0, 0.0]),
-        terminated=jnp.array(False),
+        terminated=jnp.array(False), base_height=jnp.asarray(0.3), splay=jnp.zeros(4),
     )
     base.update({k: jnp.asarray(v, jnp.float32) if k != "terminated" else jnp.asarray(v) for k, v in kw.items()})
     return RewardContext(**base)
@@ -507,7 +508,7 @@ def test_compute_terms_and_total_reward():
     with the clip the sum of the non-termination terms is clipped at 0 and the termination penalty
     added outside it; without it everything is summed."""
     terms = compute_terms(_ctx(), P)
-    assert tuple(terms) == REWARD_TERMS
+    assert tuple(terms) == ALL_REWARD_TERMS
     dt, w = 0.02, P.weights()
     for cfg in (CLIPPED, UNCLIPPED):
         reward, weighted = total_reward(terms, cfg, dt)
@@ -540,10 +541,12 @@ HAND = dict(
     foot_gravity=[[0.1, 0.05, -0.99], [-0.2, 0.1, -0.97], [0.0, 0.3, -0.95], [0.05, -0.05, -1.0]],
     feet_y=[0.12, -0.2, 0.18, -0.1], feet_y_target=[0.157, -0.157, 0.157, -0.157],
     desired_contact=[0.9, 0.2, 0.6, 0.05], terminated=True,
+    base_height=0.27, splay=[0.1, -0.2, 0.05, 0.3],
 )
 
 
-def _reference_terms(h: dict, p: RewardConfig, dt: float, max_foot_force: float) -> dict[str, float]:
+def _reference_terms(h: dict, p: RewardConfig, dt: float, max_foot_force: float,
+                     height_target: float) -> dict[str, float]:
     """Every term's documented formula, written out in NumPy (float64), for the dict `h` of arrays."""
     a = {k: np.asarray(v, np.float64) for k, v in h.items()}
     f, v, c = a["foot_force"], a["foot_vel"], a["desired_contact"]
@@ -571,6 +574,12 @@ def _reference_terms(h: dict, p: RewardConfig, dt: float, max_foot_force: float)
         "feet_force": np.sum(np.maximum(f[:, 2] - max_foot_force, 0.0)),
         "feet_flat_orientation": np.sum(a["foot_gravity"][:, 0] ** 2 + a["foot_gravity"][:, 1] ** 2),
         "feet_height": np.mean((1 - c) * np.minimum(a["foot_height"] - p.feet_height_target, 0.0) ** 2),
+        # the extra terms (unitree_rl_gym's forms)
+        "alive": 1.0,
+        "feet_contact_phase": float(np.sum((f[:, 2] > 1.0) == (c > 0.5))),
+        "base_height": (a["base_height"] - height_target) ** 2,
+        "hip_pos": np.sum(a["splay"] ** 2),
+        "joint_vel": np.sum(a["joint_vel"] ** 2),
     }
 
 
@@ -584,11 +593,11 @@ def test_every_term_and_the_total_have_their_exact_values(case):
     if case == "tracking_wins":
         h.update(foot_force=[[3.0, 1.0, 40.0], [0.5, -0.2, 0.4], [2.0, 2.0, 30.0], [1.0, 1.0, 140.0]],
                  feet_y=[0.177, -0.157, 0.157, -0.157], terminated=False)
-    dt, max_force = 0.013, 120.0  # not the context's defaults (0.02 s, 100 N): both must be read from it
-    ctx = _ctx(**h).replace(dt=dt, max_foot_force=max_force)
-    ref = _reference_terms(h, P, dt, max_force)
+    dt, max_force, height = 0.013, 120.0, 0.31  # not the context's defaults: all must be read from it
+    ctx = _ctx(**h).replace(dt=dt, max_foot_force=max_force, base_height_target=height)
+    ref = _reference_terms(h, P, dt, max_force, height)
     terms = compute_terms(ctx, P)
-    for k in REWARD_TERMS:
+    for k in ALL_REWARD_TERMS:
         assert float(terms[k]) == pytest.approx(ref[k], rel=1e-4, abs=1e-9), (k, float(terms[k]), ref[k])  # float32
     off = {"terminated", "feet_stumble"} if case == "tracking_wins" else set()
     assert all((ref[k] == 0) == (k in off) for k in REWARD_TERMS), ref  # every other term is in play
@@ -606,6 +615,23 @@ def test_every_term_and_the_total_have_their_exact_values(case):
         for k in REWARD_TERMS:
             assert float(out[k]) == pytest.approx(weighted[k], rel=1e-4, abs=1e-9), k
         assert float(reward) == pytest.approx(expected, rel=1e-4, abs=1e-7), (cfg.only_positive_total, cfg.negative_sigma, case)
+
+
+def test_the_extra_terms_enter_the_total_when_weighted():
+    """With the extra terms weighted (unitree_rl_gym's G1 values), each contributes weight * term * dt
+    and the clipped sum counts them: the alive bonus alone keeps a still robot's step reward positive."""
+    r = apply_overrides(preset("g1"), [f"@{UNITREE_G1}"]).env.rewards
+    h = dict(HAND, terminated=False)
+    dt, height = 0.02, 0.31
+    terms = compute_terms(_ctx(**h).replace(base_height_target=height), r)
+    ref = _reference_terms(h, r, dt, 100.0, height)
+    reward, out = total_reward(terms, r, dt)
+    for k in ("alive", "feet_contact_phase", "base_height", "hip_pos", "joint_vel"):
+        assert float(out[k]) == pytest.approx(getattr(r, k) * ref[k] * dt, rel=1e-4), k
+    rest = sum(getattr(r, k) * ref[k] * dt for k in ALL_REWARD_TERMS if k != "terminated")
+    assert float(reward) == pytest.approx(max(rest, 0.0), rel=1e-4, abs=1e-7)
+    still = compute_terms(_ctx(command=jnp.zeros(3), lin_vel=jnp.zeros(3), ang_vel=jnp.zeros(3)), r)
+    assert float(total_reward(still, r, dt)[0]) > r.alive * dt  # alive + tracking a zero command
 
 
 # ====================================================================================== 6b. reward glue
@@ -727,6 +753,31 @@ def test_unknown_override_lists_known_fields():
     with pytest.raises(ValueError, match="nope") as e:
         apply_overrides(preset("go1", name="smoke"), ["env.nope=1"])
     assert all(f in str(e.value) for f in ("num_envs", "terrain", "rewards"))
+
+
+UNITREE_G1 = Path(__file__).resolve().parents[1] / "experiments" / "rewards" / "unitree_rl_gym_g1.set"
+
+
+def test_override_files_apply_in_place_and_the_unitree_profile_is_a_clipped_positive_reward(tmp_path):
+    """`@FILE` applies the file's lines where it stands (a later item wins); the unitree_rl_gym G1 file
+    validates, rewards only tracking, staying alive and the gait's contact pattern, and has no
+    termination penalty (legged_gym's scale 0) under the clip; a missing file is named."""
+    g1 = preset("g1")
+    cfg = apply_overrides(g1, [f"@{UNITREE_G1}", "ppo.entropy_coef=0.005"])
+    validate(cfg)
+    r = cfg.env.rewards
+    assert {k for k, w in r.weights().items() if w > 0} == {"tracking_lin_vel", "tracking_ang_vel", "alive",
+                                                            "feet_contact_phase"}
+    assert (r.tracking_lin_vel, r.alive, r.terminated, r.only_positive_total) == (1.0, 0.15, 0.0, True)
+    assert cfg.ppo.entropy_coef == 0.005 and cfg.network.init_log_std == pytest.approx(math.log(0.8), abs=1e-4)
+    (tmp_path / "a.set").write_text("# a comment\n\nenv.num_envs=8  # trailing comment\nppo.entropy_coef=0.1\n")
+    both = apply_overrides(g1, ["env.num_envs=4", f"@{tmp_path / 'a.set'}", "ppo.entropy_coef=0.2"])
+    assert (both.env.num_envs, both.ppo.entropy_coef) == (8, 0.2)
+    with pytest.raises(ValueError, match="override file .*missing.set.* cannot be read"):
+        apply_overrides(g1, [f"@{tmp_path / 'missing.set'}"])
+    (tmp_path / "bad.set").write_text("env.rewards.nope=1\n")
+    with pytest.raises(ValueError, match="unknown config field 'env.rewards.nope'"):
+        apply_overrides(g1, [f"@{tmp_path / 'bad.set'}"])
 
 
 @pytest.mark.skipif(warp_status()[0], reason="warp-lang is installed: tests/test_warp.py runs the env on MJX-Warp")

@@ -24,7 +24,7 @@ import numpy as np
 from brax.envs.base import Env
 from mujoco import mjx
 
-from swaqjax.settings import REWARD_TERMS, EnvConfig
+from swaqjax.settings import ALL_REWARD_TERMS, EnvConfig
 from swaqjax.env import backend
 from swaqjax.env import commands as cmd
 from swaqjax.env import observations as ob
@@ -40,7 +40,7 @@ JOINT_FRICTION_VEL = 0.05  # [rad/s] smoothing of the Coulomb joint-friction tor
 SPAWN_JOINT_NOISE = 0.1  # [rad] uniform noise on the initial joint angles
 SPAWN_VEL_NOISE = 0.5  # [m/s], [rad/s] uniform noise on the initial base velocity
 
-METRIC_KEYS = tuple(f"reward/{k}" for k in REWARD_TERMS) + (
+METRIC_KEYS = tuple(f"reward/{k}" for k in ALL_REWARD_TERMS) + (
     "episode/return",
     "episode/length",
     "episode/done",
@@ -76,6 +76,8 @@ class LocomotionEnv(Env):
         lo, hi = self.em.joint_range[:, 0], self.em.joint_range[:, 1]
         mid, half = (lo + hi) / 2, (hi - lo) / 2 * cfg.rewards.soft_joint_limit
         self._soft_limits = jnp.asarray(np.stack([mid - half, mid + half], -1))
+        self._splay = np.asarray([robot.joint_names.index(j) for j in robot.splay_joints], np.int32)
+        self._splay_default = jnp.asarray(np.asarray(robot.default_pose, np.float32)[self._splay])
         self._feet_bodies = np.asarray(m.site_bodyid[self.em.feet_sites])
         self._root_body = int(m.body_rootid[self.em.base_body])
         self._qpos0 = jnp.asarray(m.qpos0, jnp.float32)
@@ -286,8 +288,9 @@ class LocomotionEnv(Env):
             foot_force=foot_force, foot_vel=foot_vel, foot_height=foot_height,
             foot_gravity=jnp.einsum("fji,j->fi", foot_rot, jnp.array([0.0, 0.0, -1.0])),
             feet_y=self._feet_y(foot_pos, base), feet_y_target=self._feet_y_target, desired_contact=desired,
-            terminated=terminated, dt=self.dt,
-            max_foot_force=self.robot.max_foot_force,
+            terminated=terminated, base_height=base_height, splay=joint_pos[self._splay] - self._splay_default,
+            dt=self.dt, max_foot_force=self.robot.max_foot_force,
+            base_height_target=cfg.rewards.base_height_target or self.robot.standing_height,
         )
         terms = compute_terms(ctx, cfg.rewards)
         reward, weighted = total_reward(terms, cfg.rewards, self.dt)

@@ -1,4 +1,4 @@
-"""The paper's 19 reward terms, one pure function each.
+"""The paper's 19 reward terms and 5 extra ones (weight 0 unless set), one pure function each.
 
 Each term reads a `RewardContext` and returns a non-negative scalar (or a bounded kernel for
 the tracking terms); the sign lives in the weight, as in the paper's table. The step reward is
@@ -24,6 +24,12 @@ weights made the Go1's gait penalties outweigh both tracking terms at the start 
 Biped terms on a quadruped: `feet_distance` uses the (left, right) foot pairs of the
 `RobotSpec` (front pair, hind pair on the Go1); `feet_flat_orientation` is zero-weighted for
 point feet in the robot's preset.
+
+The extra terms (`EXTRA_REWARD_TERMS`) are unitree_rl_gym's G1 terms that the paper's table lacks,
+in its forms: `alive` (1 per step), `feet_contact_phase` (its `contact`: the number of feet whose
+contact matches the gait's stance), `base_height` ((h - target)^2, h over the terrain),
+`hip_pos` (squared hip roll / yaw deviation) and `joint_vel` (its `dof_vel`). They let a control
+run use a known-good reward (experiments/rewards/); the paper's runs leave them at 0.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from swaqjax.settings import REWARD_TERMS, RewardConfig
+from swaqjax.settings import ALL_REWARD_TERMS, RewardConfig
 
 
 @struct.dataclass
@@ -60,8 +66,11 @@ class RewardContext:
     feet_y_target: jax.Array  # [2 npairs] desired lateral positions: +-stance_width / 2 (left +, right -), m
     desired_contact: jax.Array  # [nf] in [0, 1]
     terminated: jax.Array  # [] bool
+    base_height: jax.Array  # [] base over the terrain under it, m
+    splay: jax.Array  # [ns] the `RobotSpec.splay_joints` (hip roll / yaw) off the default pose, rad
     dt: float = struct.field(pytree_node=False, default=0.02)
     max_foot_force: float = struct.field(pytree_node=False, default=100.0)
+    base_height_target: float = struct.field(pytree_node=False, default=0.3)  # [m]
 
     @property
     def contact(self) -> jax.Array:
@@ -155,13 +164,35 @@ def feet_height(c: RewardContext, p: RewardConfig) -> jax.Array:
     return jnp.mean((1 - c.desired_contact) * jnp.square(short))
 
 
+# ---------------------------------------------------------------- extra terms (not in the paper)
+def alive(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.ones(())
+
+
+def feet_contact_phase(c: RewardContext, p: RewardConfig) -> jax.Array:
+    """Number of feet in contact where the gait wants stance, or off the ground where it wants swing."""
+    return jnp.sum(c.contact == (c.desired_contact > 0.5)).astype(jnp.float32)
+
+
+def base_height(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.square(c.base_height - c.base_height_target)
+
+
+def hip_pos(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.splay))
+
+
+def joint_vel(c: RewardContext, p: RewardConfig) -> jax.Array:
+    return jnp.sum(jnp.square(c.joint_vel))
+
+
 TERMS: dict[str, Callable[[RewardContext, RewardConfig], jax.Array]] = {
-    name: globals()[name] for name in REWARD_TERMS
+    name: globals()[name] for name in ALL_REWARD_TERMS
 }
 
 
 def compute_terms(c: RewardContext, p: RewardConfig) -> dict[str, jax.Array]:
-    """Unweighted value of every term (the table's order)."""
+    """Unweighted value of every term (the table's order, then the extra terms)."""
     return {name: fn(c, p) for name, fn in TERMS.items()}
 
 

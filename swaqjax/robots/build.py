@@ -45,12 +45,11 @@ import numpy as np
 
 from swaqjax.robots import urdf
 from swaqjax.robots.recipes import RECIPES, Recipe
-from swaqjax.robots.spec import ASSETS_DIR, RobotSpec
+from swaqjax.robots.spec import ASSETS_DIR, INIT_CLEARANCE, RobotSpec
 
 _ERD_HINT = "pip install example-robot-data==6.0.0 (or pip install -e .[assets])"
 
 TIMESTEP = 0.005  # [s] physics step written into the MJCF
-INIT_CLEARANCE = 0.01  # [m] gap between the lowest foot point and the ground in the home pose
 
 
 def urdf_dir() -> Path:

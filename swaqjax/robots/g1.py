@@ -56,4 +56,5 @@ G1 = RobotSpec(
     max_foot_force=500.0,
     scan_x=_grid(-0.4, 0.4, 9),
     scan_y=_grid(-0.25, 0.25, 6),
+    splay_joints=tuple(f"{side}_hip_{j}_joint" for side in ("left", "right") for j in ("roll", "yaw")),
 )

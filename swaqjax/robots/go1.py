@@ -58,4 +58,5 @@ GO1 = RobotSpec(
     scan_x=_grid(-0.8, 0.8, 17),
     scan_y=_grid(-0.5, 0.5, 11),
     reward_weights=(("feet_flat_orientation", 0.0),),
+    splay_joints=tuple(f"{leg}_hip_joint" for leg in _LEGS),  # abduction
 )

@@ -10,6 +10,7 @@ import dataclasses
 from pathlib import Path
 
 ASSETS_DIR = Path(__file__).resolve().parents[2] / "assets"
+INIT_CLEARANCE = 0.01  # [m] gap between the lowest foot point and the ground in the home pose
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +43,7 @@ class RobotSpec:
     scan_x: tuple[float, ...]  # height-scan grid, x coordinates [m] in the yaw frame (forward)
     scan_y: tuple[float, ...]  # height-scan grid, y coordinates [m] in the yaw frame (left)
     reward_weights: tuple[tuple[str, float], ...] = ()  # overrides of RewardConfig weights for this robot
+    splay_joints: tuple[str, ...] = ()  # the hip roll / yaw (abduction) joints: the `hip_pos` term's
 
     @property
     def num_joints(self) -> int:
@@ -50,6 +52,11 @@ class RobotSpec:
     @property
     def num_feet(self) -> int:
         return len(self.feet_sites)
+
+    @property
+    def standing_height(self) -> float:
+        """[m] base height over flat ground in the default pose with the feet touching."""
+        return self.init_base_height - INIT_CLEARANCE
 
     @property
     def num_scan(self) -> int:
