@@ -12,7 +12,7 @@ mkdir -p runs
 if [ "${SETUP:-1}" = 1 ]; then source experiments/gpu/setup.sh || exit 1; fi  # SETUP=0: this machine's python (a dry run)
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee runs/gpu.txt
 ROBOT=${ROBOT:-g1}
-read -r -a entries <<< "${RUNS:?RUNS=\"NAME:SET,SET NAME2:...\"}"
+read -r -d "" -a entries <<< "${RUNS:?RUNS=\"NAME:SET,SET NAME2:...\"}"  # entries may stand on several lines
 n=${#entries[@]}
 export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
 quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
