@@ -635,6 +635,21 @@ def test_the_extra_terms_enter_the_total_when_weighted():
 
 
 # ====================================================================================== 6b. reward glue
+def test_hip_splay_reads_the_named_joints_off_the_default_pose(sim):
+    """`hip_pos` squares the splay joints (the Go1's four abduction joints) off the default pose:
+    moving only those changes the splay by the same amounts, moving any other joint changes nothing."""
+    robot = sim.robot
+    idx = [robot.joint_names.index(j) for j in robot.splay_joints]
+    assert len(idx) == 4 and all("hip" in robot.joint_names[i] for i in idx)
+    q0 = np.asarray(robot.default_pose, np.float32)
+    np.testing.assert_allclose(_np(sim.env.splay(jnp.asarray(q0))), 0.0, atol=1e-7)
+    delta = np.array([0.1, -0.2, 0.05, 0.3], np.float32)
+    q = q0.copy()
+    q[idx] += delta
+    np.testing.assert_allclose(_np(sim.env.splay(jnp.asarray(q))), delta, atol=1e-6)
+    others = q0 + 0.4
+    others[idx] = q0[idx]
+    np.testing.assert_allclose(_np(sim.env.splay(jnp.asarray(others))), 0.0, atol=1e-7)
 # What `step` hands the reward terms, checked on the shared compiled step.
 def test_gait_clock_advances_one_control_step_and_wraps(sim):
     """Each step moves the clock by ctrl_dt / gait_period (wrapping at 1); the next observation's

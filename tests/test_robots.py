@@ -109,6 +109,15 @@ def test_spec_consistency(name):
     assert key.qpos[2] == pytest.approx(spec.init_base_height)
 
 
+def test_splay_joints_are_the_hip_roll_yaw_or_abduction_joints():
+    """The `hip_pos` term's joints: the G1's hip roll and yaw, the Go1's four abduction joints."""
+    g1, go1 = get_robot("g1"), get_robot("go1")
+    assert sorted(g1.splay_joints) == sorted(f"{s}_hip_{j}_joint" for s in ("left", "right") for j in ("roll", "yaw"))
+    assert go1.splay_joints == ("FR_hip_joint", "FL_hip_joint", "RR_hip_joint", "RL_hip_joint")
+    for spec in (g1, go1):
+        assert set(spec.splay_joints) <= set(spec.joint_names)
+
+
 def test_get_robot():
     assert get_robot("go1") is ROBOTS["go1"] and get_robot("g1").name == "g1"
     with pytest.raises(ValueError, match="unknown robot 'nope'; known robots: g1, go1"):
@@ -122,6 +131,7 @@ def test_mass_and_standing_geometry(name, mass):
     assert mass[0] < model.body_subtreemass[0] < mass[1]
     # init height = lowest foot point of the default pose on z = 0, plus the clearance
     assert spec.init_base_height == pytest.approx(standing_height(model, spec) + INIT_CLEARANCE, abs=1e-4)
+    assert spec.standing_height == pytest.approx(standing_height(model, spec), abs=1e-4)  # base_height's target
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     mujoco.mj_forward(model, data)

@@ -249,6 +249,11 @@ class LocomotionEnv(Env):
         qpos, qvel, the warm start and the applied forces). For analyses; the rewards read the same."""
         return data.site_xpos[self.em.feet_sites], self._foot_forces(data)
 
+    def splay(self, joint_pos: jax.Array) -> jax.Array:
+        """[ns] the `RobotSpec.splay_joints` (hip roll / yaw, or abduction) off the default pose [rad],
+        from one env's joint angles [nj] in action order: what the `hip_pos` term squares."""
+        return joint_pos[self._splay] - self._splay_default
+
     def _feet(self, data: mjx.Data):
         """(positions [nf, 3], velocities [nf, 3], rotations [nf, 3, 3]) of the sole sites."""
         sites = self.em.feet_sites
@@ -288,7 +293,7 @@ class LocomotionEnv(Env):
             foot_force=foot_force, foot_vel=foot_vel, foot_height=foot_height,
             foot_gravity=jnp.einsum("fji,j->fi", foot_rot, jnp.array([0.0, 0.0, -1.0])),
             feet_y=self._feet_y(foot_pos, base), feet_y_target=self._feet_y_target, desired_contact=desired,
-            terminated=terminated, base_height=base_height, splay=joint_pos[self._splay] - self._splay_default,
+            terminated=terminated, base_height=base_height, splay=self.splay(joint_pos),
             dt=self.dt, max_foot_force=self.robot.max_foot_force,
             base_height_target=cfg.rewards.base_height_target or self.robot.standing_height,
         )
