@@ -44,8 +44,8 @@ from swaqjax.settings import (
 )
 
 __all__ = [
-    "ALL_REWARD_TERMS", "EXTRA_REWARD_TERMS", "PRESETS", "REWARD_TERMS", "TERRAIN_TYPES", "CommandConfig", "EnvConfig", "NetworkConfig", "NoiseConfig",
-    "PPOConfig", "PhysicsConfig", "RandomizationConfig", "RewardConfig", "TerrainConfig", "TrainConfig",
+    "ALL_REWARD_TERMS", "EXTRA_REWARD_TERMS", "PRESETS", "REWARD_TERMS", "TERRAIN_TYPES", "CommandConfig",
+    "EnvConfig", "NetworkConfig", "NoiseConfig", "PPOConfig", "PhysicsConfig", "RandomizationConfig", "RewardConfig", "TerrainConfig", "TrainConfig",
     "apply_overrides", "from_dict", "preset", "read_override_file", "to_dict", "validate",
 ]
 

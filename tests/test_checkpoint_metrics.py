@@ -490,6 +490,12 @@ def test_plot_training_curves(tmp_path):
     assert all(float(x).is_integer() for x in level.get_xticks())  # 7 iterations: whole-number ticks
     assert "/ s" in track.get_ylabel()
     assert all(ax.get_ylabel() == P.REWARD_UNIT for ax in figs["rewards.png"].axes if ax.lines)
+    # an extra reward term at weight 0 (all zeros) gets no panel; one in use does, after the paper's
+    extra = tmp_path / "extra.jsonl"
+    with M.MetricsWriter(extra) as w:
+        w.write([{**r, "reward/alive": 0.0, "reward/hip_pos": -0.1 * (1 + i)} for i, r in enumerate(rows)])
+    titles = [ax.get_title() for ax in P.training_figures(extra)["rewards.png"].axes if ax.lines]
+    assert "hip_pos" in titles and "alive" not in titles and titles[-1] == "hip_pos"
     s = P.smooth_curve(np.array([1.0, np.nan, 3.0, 5.0, 7.0]), 3)
     np.testing.assert_allclose(s, [1.0, 2.0, 4.0, 5.0, 7.0])
     np.testing.assert_allclose(P.smooth_curve(np.arange(10.0), 6), np.arange(10.0))  # no edge bias on a trend
