@@ -192,8 +192,8 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
     from swaqjax.settings import ALL_REWARD_TERMS, EXTRA_REWARD_TERMS
 
     order = {f"{M.REWARD_PREFIX}{t}": n for n, t in enumerate(ALL_REWARD_TERMS)}  # the paper's table order, then the extras
-    unused = {f"{M.REWARD_PREFIX}{t}" for t in EXTRA_REWARD_TERMS}  # an extra term at weight 0 gets no panel
-    unused = {k for k in unused if k in series and not np.any(series[k][np.isfinite(series[k])])}
+    unused = {k for k in (f"{M.REWARD_PREFIX}{t}" for t in EXTRA_REWARD_TERMS)  # an extra term at weight 0: no panel
+              if k in series and not np.any(series[k][np.isfinite(series[k])])}
     terms = sorted((k for k in series if k.startswith(M.REWARD_PREFIX) and k not in unused),
                    key=lambda k: (order.get(k, len(order)), k))
     ncols = min(5, max(len(terms), 1))

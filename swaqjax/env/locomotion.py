@@ -78,6 +78,7 @@ class LocomotionEnv(Env):
         self._soft_limits = jnp.asarray(np.stack([mid - half, mid + half], -1))
         self._splay = np.asarray([robot.joint_names.index(j) for j in robot.splay_joints], np.int32)
         self._splay_default = jnp.asarray(np.asarray(robot.default_pose, np.float32)[self._splay])
+        self._base_height_target = cfg.rewards.base_height_target or robot.standing_height
         self._feet_bodies = np.asarray(m.site_bodyid[self.em.feet_sites])
         self._root_body = int(m.body_rootid[self.em.base_body])
         self._qpos0 = jnp.asarray(m.qpos0, jnp.float32)
@@ -295,7 +296,7 @@ class LocomotionEnv(Env):
             feet_y=self._feet_y(foot_pos, base), feet_y_target=self._feet_y_target, desired_contact=desired,
             terminated=terminated, base_height=base_height, splay=self.splay(joint_pos),
             dt=self.dt, max_foot_force=self.robot.max_foot_force,
-            base_height_target=cfg.rewards.base_height_target or self.robot.standing_height,
+            base_height_target=self._base_height_target,
         )
         terms = compute_terms(ctx, cfg.rewards)
         reward, weighted = total_reward(terms, cfg.rewards, self.dt)
