@@ -5,8 +5,10 @@
 # TRAIN_ARGS: extra train arguments (a CPU dry run: SETUP=0 TRAIN_ARGS="--preset smoke --iterations 2" CHUNK=1).
 # RUNS: NAME:SETTINGS entries, SETTINGS comma-separated --set items (empty: the defaults); a run dir
 # left on the warm machine is resumed. COMMON_SET: --set items of every run (space-separated).
-# What comes back under $OUT: NAME.train.log, NAME.config.json and NAME.metrics.jsonl (copied as they grow) and
-# results.tar (each run's config.json, metrics.jsonl, plots, logs).
+# What comes back under $OUT: NAME.train.log, and results.tar.partNN (<= 15 MB each): every run's config.json,
+# metrics.jsonl, plots, log and LATEST checkpoint (restore here: cat DIR/results.tar.part* | tar x -C runs;
+# a later call carries runs/NAME back and resumes it). NAME.config.json and NAME.metrics.jsonl, copied as
+# they grow, stay only when the call is cut short before the end.
 set -u
 mkdir -p runs
 if [ "${SETUP:-1}" = 1 ]; then source experiments/gpu/setup.sh || exit 1; fi  # SETUP=0: this machine's python (a dry run)
@@ -31,8 +33,10 @@ wait "${pids[@]}"
 kill $copier 2>/dev/null
 files=""
 for name in "${names[@]}"; do
-  cp "runs/$name/metrics.jsonl" "$OUT/$name.metrics.jsonl" 2>/dev/null
-  files="$files $(cd runs && ls -d "$name"/*.json "$name"/*.png "$name".train.log 2>/dev/null | tr '\n' ' ')"
+  rm -f "$OUT/$name.metrics.jsonl" "$OUT/$name.config.json"  # in the tar below (the device returns <= 8 files)
+  latest=$(ls "runs/$name/checkpoints" 2>/dev/null | grep -E '^[0-9]+$' | sort -n | tail -1)
+  files="$files $(cd runs && ls -d "$name"/*.json "$name"/*.jsonl "$name"/*.png "$name".train.log 2>/dev/null | tr '\n' ' ')"
+  [ -n "$latest" ] && files="$files $name/checkpoints/$latest"
 done
-tar cf "$OUT/results.tar" -C runs gpu.txt $files
+tar cf - -C runs gpu.txt $files | split -b 15m -d - "$OUT/results.tar.part"
 ls -la "$OUT"
