@@ -18,6 +18,8 @@ One control step (20 ms):
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -48,6 +50,22 @@ METRIC_KEYS = tuple(f"reward/{k}" for k in ALL_REWARD_TERMS) + (
     "episode/truncated",
     "tracking/vx_error",
 )
+
+
+class Readout(NamedTuple):
+    """One env's stepped physics as the rewards, the termination and the metrics read it (world
+    frame unless said; heights over the terrain under the point)."""
+
+    base: ob.BaseState
+    joint_pos: jax.Array  # [nj] rad, action order
+    joint_vel: jax.Array  # [nj] rad/s
+    foot_pos: jax.Array  # [nf, 3] m, sole sites
+    foot_vel: jax.Array  # [nf, 3] m/s
+    foot_rot: jax.Array  # [nf, 3, 3] sole-site rotations
+    foot_force: jax.Array  # [nf, 3] N, contact force on each foot
+    foot_height: jax.Array  # [nf] m
+    base_height: jax.Array  # [] m
+    finite: jax.Array  # [] bool: qpos and qvel hold no NaN / inf
 
 
 def _yaw_quat(yaw: jax.Array) -> jax.Array:
@@ -265,97 +283,121 @@ class LocomotionEnv(Env):
 
     # ------------------------------------------------------------------ step
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
-        info, cfg, em = state.info, self.cfg, self.em
+        """One control step of one env: the five phases of the module docstring."""
         action = jnp.clip(action, -ACTION_CLIP, ACTION_CLIP)
-        data, info = self._push(state.data, info)
+        data, info = self._push(state.data, state.info)
         data, tau = self._physics(data, action, info)
+        s = self._readout(data)
+        terminated, truncated = self._episode_end(s, info)
+        reward, weighted = self._reward(s, info, action, tau, terminated)
 
-        qpos, qvel = data.qpos, data.qvel
-        base = ob.base_state(qpos, qvel)
-        joint_pos, joint_vel = qpos[em.qpos_adr], qvel[em.dof_adr]
-        foot_pos, foot_vel, foot_rot = self._feet(data)
-        foot_force = self._foot_forces(data)
-        foot_height = foot_pos[:, 2] - terrain_height(self.terrain, foot_pos[:, :2])
-        desired = cmd.desired_contact(info.gait_phase, self._offsets, self.robot.stance_fraction, cfg.rewards.gait_kappa)
-
-        finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
-        base_height = base.pos[2] - terrain_height(self.terrain, base.pos[:2])
-        fell = (base.gravity[2] > -cfg.tilt_termination) | (base_height < self.robot.termination_height)
-        terminated = fell | ~finite
-        steps = info.step + 1
-        x0, x1, y0, y1 = self._bounds
-        off_field = (base.pos[0] < x0) | (base.pos[0] > x1) | (base.pos[1] < y0) | (base.pos[1] > y1)
-        truncated = ((steps >= self._episode_steps) | off_field) & ~terminated
-
-        ctx = RewardContext(
-            command=info.command, lin_vel=base.lin_vel, ang_vel=base.ang_vel, gravity=base.gravity,
-            joint_pos=joint_pos, joint_vel=joint_vel, last_joint_vel=info.last_joint_vel,
-            joint_limits=self._soft_limits, torques=tau, action=action, last_action=info.last_action,
-            foot_force=foot_force, foot_vel=foot_vel, foot_height=foot_height,
-            foot_gravity=jnp.einsum("fji,j->fi", foot_rot, jnp.array([0.0, 0.0, -1.0])),
-            feet_y=self._feet_y(foot_pos, base), feet_y_target=self._feet_y_target, desired_contact=desired,
-            terminated=terminated, base_height=base_height, splay=self.splay(joint_pos),
-            dt=self.dt, max_foot_force=self.robot.max_foot_force,
-            base_height_target=self._base_height_target,
-        )
-        terms = compute_terms(ctx, cfg.rewards)
-        reward, weighted = total_reward(terms, cfg.rewards, self.dt)
-        reward = jnp.where(finite, reward, cfg.rewards.terminated * self.dt)
-        weighted = {k: jnp.where(finite, v, 0.0) for k, v in weighted.items()}
-
-        # task state of the continuing episode
         k_cmd, k_reset, k_curr, k_next = jax.random.split(info.rng, 4)
-        resample = info.command_steps_left <= 1
-        command = jnp.where(resample, cmd.sample_command(k_cmd, cfg.commands), info.command)
-        contact = foot_force[:, 2] > 1.0
-        stepped = info.replace(
-            rng=k_next,
-            step=steps,
-            command=command,
-            command_steps_left=jnp.where(resample, self._resample_steps, info.command_steps_left - 1),
-            gait_phase=cmd.advance_phase(info.gait_phase, self.dt, self.robot.gait_period),
-            last_action=action,
-            last_joint_vel=joint_vel,
-            feet_air_time=jnp.where(contact, 0.0, info.feet_air_time + self.dt),
-            episode_return=info.episode_return + reward,
-        )
-        safe_qpos = jnp.where(finite, qpos, self._qpos0)
-        safe_qvel = jnp.where(finite, qvel, 0.0)
-        _, clean_next, base_next, scan_next = self._observe(safe_qpos, safe_qvel, stepped)
-        target = ob.reconstruction_target(base_next, clean_next, scan_next)
+        stepped = self._advance(k_cmd, k_next, info, s, action, reward)
+        qpos = jnp.where(s.finite, data.qpos, self._qpos0)  # a NaN state continues from the spawn pose
+        qvel = jnp.where(s.finite, data.qvel, 0.0)
+        _, clean_next, base_next, scan_next = self._observe(qpos, qvel, stepped)
+        target = jnp.where(s.finite, ob.reconstruction_target(base_next, clean_next, scan_next), 0.0)
 
-        # auto-reset: curriculum update, then a fresh episode on the (new) tile
         done = terminated | truncated
-        distance = jnp.linalg.norm(base.pos[:2] - info.origin[:2])
-        command_distance = jnp.linalg.norm(info.command[:2]) * cfg.physics.episode_length_s
-        level = update_levels(
-            k_curr, info.level[None], distance[None], command_distance[None], done[None],
-            tile_size=cfg.terrain.tile_size, num_levels=self.grid.num_levels)[0]
-        k_spawn, k_info = jax.random.split(k_reset)
-        r_qpos, r_qvel, r_origin = self._spawn(k_spawn, level, info.col)
-        fresh = self._new_info(k_info, level, info.col, r_origin)
-        new_info = jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, stepped)
-        new_qpos = jnp.where(done, r_qpos, safe_qpos)
-        new_qvel = jnp.where(done, r_qvel, safe_qvel)
-        data = data.replace(
-            qpos=new_qpos,
-            qvel=new_qvel,
-            qacc_warmstart=jnp.where(done, 0.0, data.qacc_warmstart),
-            xfrc_applied=jnp.zeros_like(data.xfrc_applied),
-        )
-        obs, _, _, _ = self._observe(new_qpos, new_qvel, new_info)
+        data, new_info = self._auto_reset(k_reset, k_curr, data, qpos, qvel, info, stepped, s.base, done)
+        obs, _, _, _ = self._observe(data.qpos, data.qvel, new_info)
 
         metrics = {f"reward/{k}": v for k, v in weighted.items()}
         metrics.update({
             "episode/return": jnp.where(done, info.episode_return + reward, 0.0),
-            "episode/length": jnp.where(done, steps, 0).astype(jnp.float32),
+            "episode/length": jnp.where(done, stepped.step, 0).astype(jnp.float32),
             "episode/done": done.astype(jnp.float32),
             "episode/terminated": terminated.astype(jnp.float32),
             "episode/truncated": truncated.astype(jnp.float32),
-            "tracking/vx_error": jnp.abs(info.command[0] - base.lin_vel[0]),
+            "tracking/vx_error": jnp.abs(info.command[0] - s.base.lin_vel[0]),
         })
         return EnvState(data=data, obs=obs, reward=reward, terminated=terminated, truncated=truncated,
-                        target=jnp.where(finite, target, 0.0), metrics=metrics, info=new_info)
+                        target=target, metrics=metrics, info=new_info)
+
+    def _readout(self, data: mjx.Data) -> Readout:
+        """What the rewards, the termination and the metrics read of the stepped `data`."""
+        qpos, qvel = data.qpos, data.qvel
+        base = ob.base_state(qpos, qvel)
+        foot_pos, foot_vel, foot_rot = self._feet(data)
+        return Readout(
+            base=base, joint_pos=qpos[self.em.qpos_adr], joint_vel=qvel[self.em.dof_adr],
+            foot_pos=foot_pos, foot_vel=foot_vel, foot_rot=foot_rot, foot_force=self._foot_forces(data),
+            foot_height=foot_pos[:, 2] - terrain_height(self.terrain, foot_pos[:, :2]),
+            base_height=base.pos[2] - terrain_height(self.terrain, base.pos[:2]),
+            finite=jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel)),
+        )
+
+    def _episode_end(self, s: Readout, info: LocoInfo) -> tuple[jax.Array, jax.Array]:
+        """(terminated: a fall (tilt, base too low) or a NaN state; truncated: the time limit or
+        the edge of the terrain, unless terminated) as [] bools."""
+        fell = (s.base.gravity[2] > -self.cfg.tilt_termination) | (s.base_height < self.robot.termination_height)
+        terminated = fell | ~s.finite
+        x0, x1, y0, y1 = self._bounds
+        pos = s.base.pos
+        off_field = (pos[0] < x0) | (pos[0] > x1) | (pos[1] < y0) | (pos[1] > y1)
+        truncated = ((info.step + 1 >= self._episode_steps) | off_field) & ~terminated
+        return terminated, truncated
+
+    def _reward(self, s: Readout, info: LocoInfo, action: jax.Array, tau: jax.Array,
+                terminated: jax.Array) -> tuple[jax.Array, dict[str, jax.Array]]:
+        """(the step's reward [], each term's weighted contribution {name: []}); a NaN state
+        earns the termination penalty alone."""
+        rewards = self.cfg.rewards
+        ctx = RewardContext(
+            command=info.command, lin_vel=s.base.lin_vel, ang_vel=s.base.ang_vel, gravity=s.base.gravity,
+            joint_pos=s.joint_pos, joint_vel=s.joint_vel, last_joint_vel=info.last_joint_vel,
+            joint_limits=self._soft_limits, torques=tau, action=action, last_action=info.last_action,
+            foot_force=s.foot_force, foot_vel=s.foot_vel, foot_height=s.foot_height,
+            foot_gravity=jnp.einsum("fji,j->fi", s.foot_rot, jnp.array([0.0, 0.0, -1.0])),
+            feet_y=self._feet_y(s.foot_pos, s.base), feet_y_target=self._feet_y_target,
+            desired_contact=cmd.desired_contact(info.gait_phase, self._offsets, self.robot.stance_fraction,
+                                                rewards.gait_kappa),
+            terminated=terminated, base_height=s.base_height, splay=self.splay(s.joint_pos),
+            dt=self.dt, max_foot_force=self.robot.max_foot_force,
+            base_height_target=self._base_height_target,
+        )
+        reward, weighted = total_reward(compute_terms(ctx, rewards), rewards, self.dt)
+        reward = jnp.where(s.finite, reward, rewards.terminated * self.dt)
+        return reward, {k: jnp.where(s.finite, v, 0.0) for k, v in weighted.items()}
+
+    def _advance(self, k_cmd: jax.Array, k_next: jax.Array, info: LocoInfo, s: Readout, action: jax.Array,
+                 reward: jax.Array) -> LocoInfo:
+        """The task state of the continuing episode: step count, command (resampled on its timer),
+        gait clock, last action and joint velocities, feet air time, return."""
+        resample = info.command_steps_left <= 1
+        contact = s.foot_force[:, 2] > 1.0
+        return info.replace(
+            rng=k_next,
+            step=info.step + 1,
+            command=jnp.where(resample, cmd.sample_command(k_cmd, self.cfg.commands), info.command),
+            command_steps_left=jnp.where(resample, self._resample_steps, info.command_steps_left - 1),
+            gait_phase=cmd.advance_phase(info.gait_phase, self.dt, self.robot.gait_period),
+            last_action=action,
+            last_joint_vel=s.joint_vel,
+            feet_air_time=jnp.where(contact, 0.0, info.feet_air_time + self.dt),
+            episode_return=info.episode_return + reward,
+        )
+
+    def _auto_reset(self, k_reset: jax.Array, k_curr: jax.Array, data: mjx.Data, qpos: jax.Array,
+                    qvel: jax.Array, info: LocoInfo, stepped: LocoInfo, base: ob.BaseState,
+                    done: jax.Array) -> tuple[mjx.Data, LocoInfo]:
+        """(data, info) of the next step: where `done`, the curriculum update, then a fresh
+        episode on the (new) tile; elsewhere the stepped state (`qpos`, `qvel`, `stepped`)."""
+        distance = jnp.linalg.norm(base.pos[:2] - info.origin[:2])
+        command_distance = jnp.linalg.norm(info.command[:2]) * self.cfg.physics.episode_length_s
+        level = update_levels(
+            k_curr, info.level[None], distance[None], command_distance[None], done[None],
+            tile_size=self.cfg.terrain.tile_size, num_levels=self.grid.num_levels)[0]
+        k_spawn, k_info = jax.random.split(k_reset)
+        r_qpos, r_qvel, r_origin = self._spawn(k_spawn, level, info.col)
+        fresh = self._new_info(k_info, level, info.col, r_origin)
+        data = data.replace(
+            qpos=jnp.where(done, r_qpos, qpos),
+            qvel=jnp.where(done, r_qvel, qvel),
+            qacc_warmstart=jnp.where(done, 0.0, data.qacc_warmstart),
+            xfrc_applied=jnp.zeros_like(data.xfrc_applied),
+        )
+        return data, jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, stepped)
 
     def _feet_y(self, foot_pos: jax.Array, base: ob.BaseState) -> jax.Array:
         """[2 npairs] base-frame y [m] of the feet of each (left, right) pair, relative to the base
