@@ -795,6 +795,18 @@ def test_override_files_apply_in_place_and_the_unitree_profile_is_a_clipped_posi
         apply_overrides(g1, [f"@{tmp_path / 'bad.set'}"])
 
 
+def test_alive_only_profile_rewards_survival_alone():
+    """experiments/rewards/alive_only.set (a diagnostic): every weight but `alive` is 0 on both robots,
+    no clip, no termination penalty, so the step reward of a standing robot is exactly +1 x dt."""
+    path = UNITREE_G1.with_name("alive_only.set")
+    for robot in ("go1", "g1"):
+        cfg = apply_overrides(preset(robot), [f"@{path}"])
+        validate(cfg)
+        r = cfg.env.rewards
+        assert {k: w for k, w in r.weights().items() if w != 0} == {"alive": 1.0}
+        assert not r.only_positive_total
+
+
 @pytest.mark.skipif(warp_status()[0], reason="warp-lang is installed: tests/test_warp.py runs the env on MJX-Warp")
 def test_env_refuses_the_warp_impl_without_warp():
     cfg = apply_overrides(preset("go1", name="smoke"), ["env.physics.impl=warp"]).env
