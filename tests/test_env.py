@@ -770,7 +770,8 @@ def test_unknown_override_lists_known_fields():
     assert all(f in str(e.value) for f in ("num_envs", "terrain", "rewards"))
 
 
-UNITREE_G1 = Path(__file__).resolve().parents[1] / "experiments" / "rewards" / "unitree_rl_gym_g1.set"
+REWARD_PROFILES = Path(__file__).resolve().parents[1] / "experiments" / "rewards"
+UNITREE_G1 = REWARD_PROFILES / "unitree_rl_gym_g1.set"
 
 
 def test_override_files_apply_in_place_and_the_unitree_profile_is_a_clipped_positive_reward(tmp_path):
@@ -798,9 +799,8 @@ def test_override_files_apply_in_place_and_the_unitree_profile_is_a_clipped_posi
 def test_alive_only_profile_rewards_survival_alone():
     """experiments/rewards/alive_only.set (a diagnostic): every weight but `alive` is 0 on both robots,
     no clip, no termination penalty, so the step reward of a standing robot is exactly +1 x dt."""
-    path = UNITREE_G1.with_name("alive_only.set")
     for robot in ("go1", "g1"):
-        cfg = apply_overrides(preset(robot), [f"@{path}"])
+        cfg = apply_overrides(preset(robot), [f"@{REWARD_PROFILES / 'alive_only.set'}"])
         validate(cfg)
         r = cfg.env.rewards
         assert {k: w for k, w in r.weights().items() if w != 0} == {"alive": 1.0}

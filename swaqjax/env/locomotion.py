@@ -293,7 +293,7 @@ class LocomotionEnv(Env):
 
         k_cmd, k_reset, k_curr, k_next = jax.random.split(info.rng, 4)
         stepped = self._advance(k_cmd, k_next, info, s, action, reward)
-        qpos = jnp.where(s.finite, data.qpos, self._qpos0)  # a NaN state continues from the spawn pose
+        qpos = jnp.where(s.finite, data.qpos, self._qpos0)  # no NaN reaches the target (a NaN state resets)
         qvel = jnp.where(s.finite, data.qvel, 0.0)
         _, clean_next, base_next, scan_next = self._observe(qpos, qvel, stepped)
         target = jnp.where(s.finite, ob.reconstruction_target(base_next, clean_next, scan_next), 0.0)
