@@ -59,13 +59,14 @@ PRESETS = ("paper", "smoke")
 def preset(robot: str = "go1", method: str = "swaq", name: str = "paper") -> TrainConfig:
     """The paper protocol (`paper`) or a CPU-sized run (`smoke`) for `robot` and `method`.
 
-    Robot-specific reward weights come from the robot's `RobotSpec.reward_weights`.
+    Robot-specific reward settings (weights, the form of the total) come from the robot's
+    `RobotSpec.reward_overrides`.
     """
     spec = get_robot(robot)
     get_method(method)
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; known presets: {', '.join(PRESETS)}")
-    rewards = dataclasses.replace(RewardConfig(), **dict(spec.reward_weights))
+    rewards = dataclasses.replace(RewardConfig(), **dict(spec.reward_overrides))
     cfg = TrainConfig(robot=robot, method=method, env=EnvConfig(rewards=rewards))
     if name == "smoke":
         cfg = apply_overrides(

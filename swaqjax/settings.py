@@ -101,7 +101,9 @@ class RewardConfig:
     base_height_target: float = 0.0  # [m] base over the terrain under it; 0: the robot's standing height
     soft_joint_limit: float = 0.9  # fraction of the joint range that is free
     stumble_ratio: float = 5.0  # |F_xy| > ratio * |F_z| is a stumble
-    only_positive_total: bool = True  # legged_gym's only_positive_rewards: clip the sum (bar termination) at 0
+    # legged_gym's only_positive_rewards: clip the sum (bar termination) at 0. The Go1's form; the
+    # G1's preset is the exp form below at sigma 0.5 (`RobotSpec.reward_overrides`, docs/DESIGN.md)
+    only_positive_total: bool = True
     # > 0: instead of the clip, walk-these-ways' `only_positive_rewards_ji22_style` (Ji et al. 2022):
     # the step reward (bar termination) is r_pos * exp(r_neg / negative_sigma), r_pos / r_neg the sums
     # of the positive- / negative-weight terms (x dt); walk-these-ways uses sigma_rew_neg = 0.02 at

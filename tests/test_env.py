@@ -804,7 +804,26 @@ def test_alive_only_profile_rewards_survival_alone():
         validate(cfg)
         r = cfg.env.rewards
         assert {k: w for k, w in r.weights().items() if w != 0} == {"alive": 1.0}
-        assert not r.only_positive_total
+        assert not r.only_positive_total and r.negative_sigma == 0
+
+
+def test_each_robot_takes_its_measured_form_of_the_total_by_default():
+    """The G1's step reward is r_pos * exp(r_neg / 0.5) by default (under the clip 97-100 % of its
+    steps paid 0, the plain sum taught it to fall: docs/DESIGN.md, "reward scaling"); the Go1 keeps
+    legged_gym's clip, under which it learned on a GPU. Checked on the reward each preset computes
+    for the same terms, penalties outweighing tracking: 0 under the clip, a positive share under exp."""
+    terms = {k: jnp.float32(0.0) for k in ALL_REWARD_TERMS} | {
+        "tracking_lin_vel": jnp.float32(0.5), "feet_distance": jnp.float32(0.1), "joint_acc": jnp.float32(2e6)}
+    dt = 0.02
+    g1, go1 = (preset(robot).env.rewards for robot in ("g1", "go1"))
+    for robot in ("g1", "go1"):
+        validate(preset(robot))
+    pos = g1.tracking_lin_vel * 0.5 * dt
+    neg = (g1.feet_distance * 0.1 + g1.joint_acc * 2e6) * dt
+    assert pos + neg < 0 < pos
+    assert float(total_reward(terms, g1, dt)[0]) == pytest.approx(pos * math.exp(neg / 0.5), rel=1e-5)
+    assert float(total_reward(terms, go1, dt)[0]) == 0.0
+    assert (g1.only_positive_total, g1.negative_sigma, go1.only_positive_total, go1.negative_sigma) == (False, 0.5, True, 0.0)
 
 
 @pytest.mark.skipif(warp_status()[0], reason="warp-lang is installed: tests/test_warp.py runs the env on MJX-Warp")

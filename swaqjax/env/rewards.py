@@ -8,11 +8,12 @@ the tracking terms); the sign lives in the weight, as in the paper's table. The 
 i.e. every weight is multiplied by the control dt (legged_gym's convention), so the relative
 sizes of the table hold and the return is independent of the control rate. `total` is one of
   - the plain sum (the paper as written: `only_positive_total=false`, `negative_sigma=0`);
-  - the sum clipped at 0 (`only_positive_total`, legged_gym's `only_positive_rewards`, default);
+  - the sum clipped at 0 (`only_positive_total`, legged_gym's `only_positive_rewards`; the Go1's);
   - r_pos * exp(r_neg / negative_sigma), r_pos (>= 0) and r_neg (<= 0) the sums over the
     positive- and negative-weight terms (`negative_sigma > 0`: walk-these-ways'
     `only_positive_rewards_ji22_style`, after Ji et al. 2022; sigma_rew_neg = 0.02 there):
-    always >= 0, so standing beats falling, yet every penalty still moves the reward.
+    always >= 0, so standing beats falling, yet every penalty still moves the reward (the G1's,
+    at sigma 0.5: `RobotSpec.reward_overrides`).
 The termination penalty is added after, unchanged.
 
 Gait terms follow Margolis & Agrawal 2023: a foot should carry no vertical force in swing and

@@ -12,7 +12,7 @@ How the paper's biped-flavoured reward terms read on a quadruped:
   FR & RL in phase, FL & RR half a period later);
 * `feet_force` penalises a vertical foot force above `max_foot_force` (100 N per foot; the
   robot weighs ~128 N);
-* `feet_flat_orientation` is meaningless for point feet: its weight is 0 (`reward_weights`).
+* `feet_flat_orientation` is meaningless for point feet: its weight is 0 (`reward_overrides`).
 
 Foot geoms are the URDF's foot spheres (radius 0.02 m); the foot sites sit at the sphere
 centres, so a foot in contact has its site 0.02 m above the ground.
@@ -57,6 +57,6 @@ GO1 = RobotSpec(
     max_foot_force=100.0,
     scan_x=_grid(-0.8, 0.8, 17),
     scan_y=_grid(-0.5, 0.5, 11),
-    reward_weights=(("feet_flat_orientation", 0.0),),
+    reward_overrides=(("feet_flat_orientation", 0.0),),
     splay_joints=tuple(f"{leg}_hip_joint" for leg in _LEGS),  # abduction
 )

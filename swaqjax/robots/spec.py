@@ -42,7 +42,8 @@ class RobotSpec:
     max_foot_force: float  # [N] vertical foot force above which the force-too-large term penalises
     scan_x: tuple[float, ...]  # height-scan grid, x coordinates [m] in the yaw frame (forward)
     scan_y: tuple[float, ...]  # height-scan grid, y coordinates [m] in the yaw frame (left)
-    reward_weights: tuple[tuple[str, float], ...] = ()  # overrides of RewardConfig weights for this robot
+    # this robot's RewardConfig fields that differ from the defaults (weights, the form of the total)
+    reward_overrides: tuple[tuple[str, float | bool], ...] = ()
     splay_joints: tuple[str, ...] = ()  # the hip roll / yaw (abduction) joints: the `hip_pos` term's
 
     @property
