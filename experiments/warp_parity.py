@@ -17,6 +17,10 @@ under Warp is paired with the same env's under JAX; reported are both means, the
 difference, its standard error and t = difference / error, and the difference relative to the
 JAX mean. A quantity is flagged where |t| > 4 and the relative difference exceeds 5 %.
 `divergence` gives the median base xy distance between the impls' paths at a few steps.
+`blowups` counts, per impl, the env-steps whose physics blew up (a weighted reward term
+non-finite or above BLOWUP per step: joint accelerations of 1e5 rad/s^2 and more), with the first
+few (step, env, terrain type, level) to reproduce them; more under Warp than under JAX is flagged.
+A paired mean cannot show this: one exploded env moves a mean by 1e9 with |t| = 1.
 Writes the JSON (--json) and prints the table; the exit status is 0 unless a run fails.
 """
 
@@ -40,6 +44,7 @@ from swaqjax.robots import get_robot
 from swaqjax.terrain import terrain_height
 
 T_FLAG, REL_FLAG = 4.0, 0.05
+BLOWUP = 100.0  # |weighted reward term| per step above which a step has blown up (a fall costs 4)
 QUANTITIES = ("reward", "foot_fz", "foot_fxy", "base_height", "vx", "vy", "vz", "terminated")
 
 
@@ -102,8 +107,19 @@ def paired(w: np.ndarray, j: np.ndarray) -> dict[str, float]:
             "flag": bool(np.isfinite(se) and abs(t) > T_FLAG and rel > REL_FLAG)}
 
 
+def blowups(rec: dict[str, np.ndarray], types: np.ndarray, levels: np.ndarray, first: int = 10) -> dict:
+    """The env-steps of one impl's record ({quantity: [T, N]}) whose weighted reward terms are
+    non-finite or exceed BLOWUP in magnitude: their number, the envs, the first `first` of them."""
+    terms = np.stack([v for k, v in rec.items() if k.startswith("reward/")])  # [K, T, N]
+    bad = ~np.isfinite(terms).all(0) | (np.abs(np.nan_to_num(terms)).max(0) > BLOWUP)  # [T, N]
+    steps, envs = np.nonzero(bad)
+    return {"env_steps": int(bad.sum()), "envs": sorted({int(e) for e in envs}),
+            "first": [{"step": int(t), "env": int(e), "type": C.TERRAIN_TYPES[int(types[e])], "level": int(levels[e])}
+                      for t, e in list(zip(steps, envs))[:first]]}
+
+
 def compare(env: LocomotionEnv, recs: dict[str, dict[str, np.ndarray]], n: int) -> dict:
-    _, cols = tiles(env, n)
+    levels, cols = tiles(env, n)
     types = np.asarray(env.grid.col_types)[cols]
     keys = [k for k in recs["jax"] if k.startswith("reward/")] + list(QUANTITIES)
     per_type = {}
@@ -116,7 +132,10 @@ def compare(env: LocomotionEnv, recs: dict[str, dict[str, np.ndarray]], n: int) 
     at = sorted({s for s in (1, 10, 50, 100, 200, dxy.shape[0]) if s <= dxy.shape[0]})
     divergence = {str(s): float(np.median(dxy[s - 1])) for s in at}
     flags = [f"{t}/{k}" for t, q in per_type.items() for k, v in q.items() if v["flag"]]
-    return {"per_type": per_type, "divergence_median_xy_m": divergence, "flags": flags}
+    blown = {impl: blowups(recs[impl], types, levels) for impl in ("jax", "warp")}
+    if blown["warp"]["env_steps"] > blown["jax"]["env_steps"]:
+        flags.append("blowups")
+    return {"per_type": per_type, "divergence_median_xy_m": divergence, "blowups": blown, "flags": flags}
 
 
 def table(result: dict) -> str:
@@ -128,6 +147,10 @@ def table(result: dict) -> str:
                          f"{100 * v['rel']:>7.1f}%{mark}")
     div = ", ".join(f"step {s}: {d:.3f} m" for s, d in result["divergence_median_xy_m"].items())
     lines.append(f"median base xy distance between the impls' paths: {div}")
+    for impl, b in result["blowups"].items():
+        where = ", ".join(f"step {f['step']} env {f['env']} ({f['type']} level {f['level']})" for f in b["first"][:3])
+        lines.append(f"blown-up env-steps under {impl}: {b['env_steps']} in {len(b['envs'])} envs"
+                     + (f"; first: {where}" if where else ""))
     return "\n".join(lines)
 
 

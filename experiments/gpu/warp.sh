@@ -22,7 +22,7 @@
 # Knobs: PARTS="bench_g1 parity_g1" (a subset, in the order given), LIMIT_S=510 (the whole script's
 # budget, install included; each part also has its own cap), N_BENCH=4096, N_PARITY=512, T_PARITY=200, SEEDS="1 3",
 # and extra arguments BENCH_ARGS, PARITY_ARGS, CAPACITY_ARGS (e.g. "--preset smoke" for a CPU dry run).
-# Warp builds its kernels on first use (minutes on a fresh machine; the bench JSON's warp_kernels says
+# Warp builds its kernels on first use (101 s for the G1 on an H200, 2026-12-20; the bench JSON's warp_kernels says
 # how long, apart from the rates) into runs/warp_cache, which later calls on the same machine reuse,
 # as runs/jax_cache holds XLA's programs. On a fresh machine the builds may leave the last parts no
 # time (they are then skipped, or cut with their finished phases kept): a second call on the warm
@@ -69,7 +69,7 @@ part() {
 for p in ${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}; do
   case $p in
     bench_g1|bench_go1) r=${p#bench_}
-      part "$p" "$([ $r = g1 ] && echo 240 || echo 200)" python3 -m swaqjax.bench all --robot "$r" --impl jax warp $BENCH --json "$OUT/bench_all_$r.json" ;;
+      part "$p" "$([ $r = g1 ] && echo 330 || echo 240)" python3 -m swaqjax.bench all --robot "$r" --impl jax warp $BENCH --json "$OUT/bench_all_$r.json" ;;
     parity_g1|parity_go1) r=${p#parity_}
       part "$p" 150 python3 experiments/warp_parity.py --robot "$r" --num-envs "${N_PARITY:-512}" \
         --steps "${T_PARITY:-200}" ${PARITY_ARGS:-} --json "$OUT/parity_$r.json" ;;
