@@ -13,10 +13,12 @@ the workers start, so they share it.
 `tiny_run`: a run directory of a tiny Go1 SWAQ config (LSTM 16) whose checkpoint 0 holds
 random parameters of the run's shapes and zeros for the rest of the train state: what the export
 reads, without compiling a training iteration. `tiny_policy`: that run exported (a policy folder).
+`load_script`: a script of experiments/ imported as a module, for the tests of its functions.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import tempfile
@@ -39,6 +41,15 @@ from swaqjax import config as C
 
 TINY = ["env.num_envs=2", "ppo.num_minibatches=1", "network.lstm_size=16", "network.trunk_size=16",
         "network.head_sizes=16,8", "network.decoder_sizes=8", "network.critic_lstm_size=8", "network.critic_sizes=8"]
+
+
+def load_script(name: str):
+    """experiments/NAME.py imported as a module (the experiments are scripts, not a package)."""
+    path = Path(__file__).resolve().parents[1] / "experiments" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def tiny_config(robot: str = "go1", method: str = "swaq") -> C.TrainConfig:

@@ -3,10 +3,9 @@ the paper, the DWAQ and Transformer counts pinned, the quoted ratios, and the si
 arithmetic (experiments/size_search.py) against the Flax parameter trees it is meant to model."""
 
 import dataclasses
-import importlib.util
-from pathlib import Path
 
 import pytest
+from conftest import load_script
 
 from swaqjax.complexity import main as complexity_main
 from swaqjax.complexity import paper_comparison, robot_complexity
@@ -20,11 +19,7 @@ def g1():
 
 @pytest.fixture(scope="module")
 def size_search():
-    path = Path(__file__).resolve().parents[1] / "experiments" / "size_search.py"
-    spec = importlib.util.spec_from_file_location("size_search", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("size_search")
 
 
 def test_paper_table_cells(g1):

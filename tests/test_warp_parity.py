@@ -7,12 +7,11 @@ blow-up count must find such an env, name where it was, and flag it.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 from swaqjax.config import TERRAIN_TYPES
 
@@ -21,11 +20,7 @@ T, N = 20, 12
 
 @pytest.fixture(scope="module")
 def parity():
-    path = Path(__file__).resolve().parents[1] / "experiments" / "warp_parity.py"
-    spec = importlib.util.spec_from_file_location("warp_parity", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("warp_parity")
 
 
 def _record(rng: np.random.Generator) -> dict[str, np.ndarray]:
