@@ -78,8 +78,10 @@ def test_config_errors_name_the_field_and_what_it_takes():
     rand = dataclasses.replace(cfg.env.randomization, friction=(0.5,))
     with pytest.raises(ValueError, match=r"env\.randomization\.friction = \(0\.5,\) is invalid: must be two "):
         C.validate(dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, randomization=rand)))
-    with pytest.raises(ValueError, match=r"negative_sigma = 0\.02 is invalid: .*only_positive_total=false too"):
+    with pytest.raises(ValueError, match=r"negative_sigma = 0\.02 is invalid: .*only_positive_total=false\)"):
         C.validate(C.apply_overrides(cfg, ["env.rewards.negative_sigma=0.02"]))  # the exp form replaces the clip
+    with pytest.raises(ValueError, match=r"negative_sigma = 0\.5 is invalid: .*for the clip set env\.rewards\.negative_sigma=0"):
+        C.validate(C.apply_overrides(C.preset("g1"), ["env.rewards.only_positive_total=true"]))  # the G1 asked for the clip
     assert C.validate(C.apply_overrides(cfg, ["env.rewards.only_positive_total=false", "env.rewards.negative_sigma=0.02"])) \
         .env.rewards.negative_sigma == 0.02
     data = C.to_dict(cfg)
