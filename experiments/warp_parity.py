@@ -61,13 +61,34 @@ def tiles(env: LocomotionEnv, n: int) -> tuple[np.ndarray, np.ndarray]:
     return (i // env.grid.num_cols) % env.grid.num_levels, i % env.grid.num_cols
 
 
+def add_rollout_args(p: argparse.ArgumentParser, steps: int) -> None:
+    """The arguments that fix the rollout (robot, preset, N, T, actions, seed, overrides)."""
+    p.add_argument("--robot", default="g1")
+    p.add_argument("--preset", default="paper")
+    p.add_argument("--num-envs", type=int, default=512)
+    p.add_argument("--steps", type=int, default=steps)
+    p.add_argument("--action-std", type=float, default=0.5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE", help="config overrides (every impl)")
+
+
+def start(env: LocomotionEnv, args: argparse.Namespace):
+    """(batched initial state, actions [T, N, A]) of the rollout: the same for every impl given `args`."""
+    levels, cols = tiles(env, args.num_envs)
+    k_reset, k_act = jax.random.split(jax.random.key(args.seed))
+    state = jax.jit(jax.vmap(env.reset_on))(jax.random.split(k_reset, args.num_envs), jnp.asarray(levels),
+                                            jnp.asarray(cols))
+    return state, args.action_std * jax.random.normal(k_act, (args.steps, args.num_envs, env.action_size))
+
+
+def blown(terms: np.ndarray) -> np.ndarray:
+    """[T, N] bool: the steps whose weighted reward terms [K, T, N] are non-finite or exceed BLOWUP."""
+    return ~np.isfinite(terms).all(0) | (np.abs(np.nan_to_num(terms)).max(0) > BLOWUP)
+
+
 def rollout(env: LocomotionEnv, args: argparse.Namespace) -> tuple[dict[str, np.ndarray], dict[str, float]]:
     """{quantity: [T, N]} of one impl, and its compile / run seconds."""
-    n, steps = args.num_envs, args.steps
-    levels, cols = tiles(env, n)
-    k_reset, k_act = jax.random.split(jax.random.key(args.seed))
-    state = jax.jit(jax.vmap(env.reset_on))(jax.random.split(k_reset, n), jnp.asarray(levels), jnp.asarray(cols))
-    actions = args.action_std * jax.random.normal(k_act, (steps, n, env.action_size))
+    state, actions = start(env, args)
     vstep, vforce = jax.vmap(env.step), jax.vmap(env._foot_forces)
 
     def one(s, a):
@@ -110,8 +131,7 @@ def paired(w: np.ndarray, j: np.ndarray) -> dict[str, float]:
 def blowups(rec: dict[str, np.ndarray], types: np.ndarray, levels: np.ndarray, first: int = 10) -> dict:
     """The env-steps of one impl's record ({quantity: [T, N]}) whose weighted reward terms are
     non-finite or exceed BLOWUP in magnitude: their number, the envs, the first `first` of them."""
-    terms = np.stack([v for k, v in rec.items() if k.startswith("reward/")])  # [K, T, N]
-    bad = ~np.isfinite(terms).all(0) | (np.abs(np.nan_to_num(terms)).max(0) > BLOWUP)  # [T, N]
+    bad = blown(np.stack([v for k, v in rec.items() if k.startswith("reward/")]))  # [T, N]
     steps, envs = np.nonzero(bad)
     return {"env_steps": int(bad.sum()), "envs": sorted({int(e) for e in envs}),
             "first": [{"step": int(t), "env": int(e), "type": C.TERRAIN_TYPES[int(types[e])], "level": int(levels[e])}
@@ -156,13 +176,7 @@ def table(result: dict) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--robot", default="g1")
-    p.add_argument("--preset", default="paper")
-    p.add_argument("--num-envs", type=int, default=512)
-    p.add_argument("--steps", type=int, default=300)
-    p.add_argument("--action-std", type=float, default=0.5)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE", help="config overrides (both impls)")
+    add_rollout_args(p, steps=300)
     p.add_argument("--json", type=Path, default=None)
     args = p.parse_args(argv)
     ok, why = warp_status()
