@@ -321,3 +321,23 @@ def test_real_report_from_the_kept_folders_equals_the_report_from_the_runs(real,
     assert [e["outcomes"] for e in from_kept["runs"]] == [e["outcomes"] for e in from_runs["runs"]]
     assert from_runs["methods"]["mlp"]["n"] == 2 and from_runs["methods"]["mlp"]["devices"] == ["cpu"]
     assert "| PPO-MLP (blind) | 2 |" in format_markdown(from_kept)
+
+
+def test_real_run_kept_resumable_trains_further_on_another_machine(real, tmp_path):
+    """A run kept with its checkpoint (keep --resumable) is restored by the grid on a machine that
+    has only the kept folder, and goes on from the kept iteration with every earlier row."""
+    shutil.copytree(real.runs / "go1_mlp_s0", tmp_path / "a" / "go1_mlp_s0")
+    results = tmp_path / "results"
+    assert main(["keep", "--resumable", "--run", str(tmp_path / "a" / "go1_mlp_s0"), "--results", str(results)]) == 0
+    kept = R.results_dir_for(results, "go1") / "go1_mlp_s0"
+    manifest = json.loads((kept / R.KEPT_MANIFEST).read_text())
+    assert manifest["resume"]["checkpoint"] == 2 and (kept / R.RESUME_FILE).stat().st_size == manifest["resume"]["bytes"]
+    logs = []
+    more = [o for o in OVERRIDES if not o.startswith("iterations=")] + ["iterations=3"]
+    plan = plan_grid("go1", ["mlp"], [0], "smoke", more, tmp_path / "b", results_root=results, log=logs.append)
+    assert [(r.state, r.done) for r in plan] == [("resume", 2)] and logs[0].startswith(f"restored {tmp_path / 'b'}")
+    G.run_grid(plan, log=lambda *a: None, results_root=None)
+    rows = read_metrics(tmp_path / "b" / "go1_mlp_s0" / R.METRICS_FILE)
+    before = read_metrics(real.runs / "go1_mlp_s0" / R.METRICS_FILE)
+    assert [r["iteration"] for r in rows] == [0, 1, 2] and rows[:2] == before
+    assert R.checkpoint_iterations(tmp_path / "b" / "go1_mlp_s0")[-1] == 3

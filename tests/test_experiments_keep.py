@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from swaqjax import config as C
-from swaqjax.checkpoint import Checkpointer, write_config
+from swaqjax.checkpoint import Checkpointer, CheckpointError, write_config
 from swaqjax.deploy import bundle
 from swaqjax.experiments import keep as K
 from swaqjax.experiments import outcomes as O
 from swaqjax.experiments import runs as R
-from swaqjax.metrics import MetricsWriter
+from swaqjax.metrics import MetricsWriter, read_metrics
 
 VARIABLES = {"params": {"lstm": {"w_ih": np.arange(6, dtype=np.float32).reshape(2, 3),
                                  "b": np.array([1.5], np.float32)},
@@ -61,3 +61,40 @@ def test_keep_refuses_a_run_that_has_not_finished(tmp_path):
     with pytest.raises(ValueError, match=r"has not finished \(latest checkpoint 2 of 4 iterations\).*--allow-unfinished"):
         K.keep_run(run, tmp_path / "results")
     assert not (tmp_path / "results").exists()
+
+
+def test_restore_needs_a_resume_pack_and_checks_what_it_unpacks(tmp_path):
+    run = tmp_path / "runs" / "go1_swaq_s0"
+    write_config(run, C.to_dict(C.preset("go1", name="smoke")))
+    with MetricsWriter(run / R.METRICS_FILE, resume_from=0) as w:
+        w.write([{"iteration": i} for i in range(4)])
+    with Checkpointer(run, keep=2) as ck:
+        ck.save(2, {"x": np.arange(3, dtype=np.float32)})
+        ck.save(3, {"x": np.ones(3, np.float32)})
+    kept = tmp_path / "results" / "go1" / run.name
+    kept.mkdir(parents=True)
+    (kept / R.KEPT_MANIFEST).write_text('{"run": "go1_swaq_s0", "checkpoint": 2, "resume": null}')
+    with pytest.raises(FileNotFoundError, match="kept without its checkpoint.*keep --resumable"):
+        K.restore_run(kept, tmp_path / "elsewhere")
+    # the pack holds the rows before its checkpoint, and the same run packs to the same bytes
+    a, b = K.pack_resume(run, 2, kept / R.RESUME_FILE), K.pack_resume(run, 2, tmp_path / "b.tar.xz")
+    assert a.read_bytes() == b.read_bytes()
+    (kept / R.KEPT_MANIFEST).write_text('{"run": "go1_swaq_s0", "checkpoint": 2, "resume": {"checkpoint": 2}}')
+    dest = K.restore_run(kept, tmp_path / "elsewhere", log=lambda s: None)
+    assert [r["iteration"] for r in read_metrics(dest / R.METRICS_FILE)] == [0, 1]
+    assert R.checkpoint_iterations(dest) == [2]
+    with Checkpointer(dest, keep=2) as ck:
+        np.testing.assert_array_equal(ck.restore({"x": np.zeros(3, np.float32)})["x"], np.arange(3))
+    # the source run is at 3 already; a copy behind the pack is replaced only with force
+    with pytest.raises(FileExistsError, match="already has checkpoint 3 .*nothing to restore"):
+        K.restore_run(kept, tmp_path / "runs")
+    behind = tmp_path / "behind" / run.name
+    behind.mkdir(parents=True)
+    with pytest.raises(FileExistsError, match="exists \\(no checkpoint, the kept one is 2\\).*--force"):
+        K.restore_run(kept, tmp_path / "behind")
+    assert R.checkpoint_iterations(K.restore_run(kept, tmp_path / "behind", force=True, log=lambda s: None)) == [2]
+    # a pack whose checkpoint is not the manifest's is refused, and nothing is left behind
+    (kept / R.KEPT_MANIFEST).write_text('{"run": "go1_swaq_s0", "checkpoint": 3, "resume": {"checkpoint": 3}}')
+    with pytest.raises(CheckpointError, match="should hold checkpoint 3 but holds \\[2\\]"):
+        K.restore_run(kept, tmp_path / "third")
+    assert sorted(p.name for p in (tmp_path / "third").iterdir()) == []

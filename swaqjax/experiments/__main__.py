@@ -1,13 +1,16 @@
-"""`python -m swaqjax.experiments {run,report,keep}`: the paper's experiments in one command.
+"""`python -m swaqjax.experiments {run,report,keep,restore}`: the paper's experiments in one command.
 
     python -m swaqjax.experiments run --robot g1 --methods swaq dwaq mlp lstm_heightmap transformer --seeds 0 1 2 \\
         [--ablations] [--iterations N] [--time-limit-min M] [--set PATH=VALUE ...] [--dry-run]
     python -m swaqjax.experiments report --robot g1 [--out DIR] [--results DIR] [--include-partial]
-    python -m swaqjax.experiments keep --run runs/g1_swaq_s0 [runs/...] [--results DIR]
+    python -m swaqjax.experiments keep --run runs/g1_swaq_s0 [runs/...] [--results DIR] [--resumable]
+    python -m swaqjax.experiments restore --kept results/g1/g1_swaq_s0 [...] [--runs-dir DIR] [--force]
 
 `run` trains or resumes every (method, seed) run under runs/ (swaqjax.experiments.grid) and
 keeps each finished one in results/<robot>/ (swaqjax.experiments.keep); `report` aggregates
-whatever runs exist (swaqjax.experiments.report). Bad input: `error: ...` and exit status 2;
+whatever runs exist (swaqjax.experiments.report). `keep --resumable` keeps an unfinished run with its
+latest checkpoint, and `restore` puts it back under runs/ on another machine, so a run trained in
+time-boxed sessions on machines that do not outlive them goes on where the last one stopped. Bad input: `error: ...` and exit status 2;
 Ctrl-C: the running run stops after its chunk with a checkpoint, exit status 130.
 """
 
@@ -62,6 +65,13 @@ def _parser() -> argparse.ArgumentParser:
     keep.add_argument("--run", nargs="+", required=True, metavar="DIR", help="run directories (runs/NAME)")
     keep.add_argument("--results", default=str(R.RESULTS_DIR), help="kept runs' root (default results)")
     keep.add_argument("--allow-unfinished", action="store_true", help="keep a run that has not finished")
+    keep.add_argument("--resumable", action="store_true",
+                      help="also keep its latest checkpoint (resume.tar.xz) so that another machine trains it further")
+
+    res = sub.add_parser("restore", help="put kept runs' checkpoints back under --runs-dir to train them further")
+    res.add_argument("--kept", nargs="+", required=True, metavar="DIR", help="kept folders (results/<robot>/NAME)")
+    res.add_argument("--runs-dir", default=str(R.RUNS_DIR), help="where to restore them (default runs)")
+    res.add_argument("--force", action="store_true", help="replace a run directory that is behind the kept checkpoint")
     return p
 
 
@@ -73,7 +83,7 @@ def _run(args: argparse.Namespace, argv: Sequence[str], log) -> int:
     if args.time_limit_min is not None and not args.time_limit_min > 0:
         raise ValueError(f"--time-limit-min {args.time_limit_min}: give a positive number of minutes")
     plan = G.plan_grid(args.robot, methods, args.seeds, args.preset, overrides, Path(args.runs_dir), args.tag,
-                       Path(args.results))
+                       Path(args.results), log=log)
     command = "python -m swaqjax.experiments " + shlex.join(argv)
     if args.dry_run:
         import jax
@@ -107,7 +117,16 @@ def _keep(args: argparse.Namespace, log) -> int:
     from swaqjax.experiments.keep import keep_run
 
     for run in args.run:
-        keep_run(Path(run), Path(args.results), allow_unfinished=args.allow_unfinished, log=log)
+        keep_run(Path(run), Path(args.results), allow_unfinished=args.allow_unfinished or args.resumable, log=log,
+                 resumable=args.resumable)
+    return 0
+
+
+def _restore(args: argparse.Namespace, log) -> int:
+    from swaqjax.experiments.keep import restore_run
+
+    for kept in args.kept:
+        restore_run(Path(kept), Path(args.runs_dir), force=args.force, log=log)
     return 0
 
 
@@ -122,6 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args, argv, log)
         if args.command == "report":
             return _report(args, log)
+        if args.command == "restore":
+            return _restore(args, log)
         return _keep(args, log)
     except KeyboardInterrupt:
         print(f"\ninterrupted: continue with: python -m swaqjax.experiments {shlex.join(argv)}", file=sys.stderr)

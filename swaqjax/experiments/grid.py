@@ -120,13 +120,33 @@ def _kept_checkpoint(results_root: Path | None, robot: str, name: str) -> tuple[
     return path, R.read_kept_dir(path).done
 
 
+def _restored(run: PlannedRun, kept_dir: Path, kept: int, log: Any) -> PlannedRun:
+    """`run`, kept at checkpoint `kept` further than its run dir has trained, with the kept
+    checkpoint restored into its run dir (`keep.restore_run`); ValueError if the kept folder has
+    no resume pack of that checkpoint."""
+    from swaqjax.experiments.keep import restore_run
+
+    resume = R.read_kept_manifest(kept_dir).get("resume") or {}
+    if resume.get("checkpoint") != kept:
+        raise ValueError(
+            f"{run.name} is kept at iteration {kept} in {kept_dir}, short of iterations = {run.cfg.iterations}, "
+            f"without its checkpoint, and {run.run_dir} has no checkpoint that far: keep it with "
+            f"`python -m swaqjax.experiments keep --resumable --run DIR` where it trained (or bring its latest "
+            f"checkpoint back to {run.run_dir}/checkpoints: experiments/gpu/pack_run.sh) to train it further, or "
+            f"pass --iterations {kept}")
+    restore_run(kept_dir, run.run_dir.parent, force=True, log=log)
+    return run.refreshed()
+
+
 def plan_grid(robot: str, methods: Sequence[str], seeds: Sequence[int], preset: str = "paper",
               overrides: Sequence[str] = (), runs_dir: Path = R.RUNS_DIR, tag: str = "",
-              results_root: Path | None = R.RESULTS_DIR) -> list[PlannedRun]:
+              results_root: Path | None = R.RESULTS_DIR, log: Any = print) -> list[PlannedRun]:
     """The grid's runs in training order (module docstring); a run kept finished in
-    `results_root` (trained on another machine) counts as finished. ValueError for an unknown
-    method or robot, a bad override, repeated seeds, an existing (or kept) run trained with other
-    settings, or a kept run to train further whose checkpoints are not in `runs_dir`."""
+    `results_root` (trained on another machine) counts as finished, and one kept resumable
+    (`keep --resumable`) further than `runs_dir` holds it is restored there first (logged).
+    ValueError for an unknown method or robot, a bad override, repeated seeds, an existing (or
+    kept) run trained with other settings, or a kept run to train further whose checkpoint is
+    neither kept nor in `runs_dir`."""
     if not seeds:
         raise ValueError("--seeds: give at least one seed")
     if len(set(seeds)) != len(seeds):
@@ -145,11 +165,7 @@ def plan_grid(robot: str, methods: Sequence[str], seeds: Sequence[int], preset: 
             if kept_dir is not None:
                 _check_saved(run, kept_dir)
                 if run.state != "finished" and (run.done or 0) < kept:
-                    raise ValueError(
-                        f"{name} is kept at iteration {kept} in {kept_dir}, short of iterations = {cfg.iterations}, "
-                        f"and {run.run_dir} has no checkpoint that far: bring its latest checkpoint back to "
-                        f"{run.run_dir}/checkpoints (experiments/gpu/pack_run.sh) to train it further, or pass "
-                        f"--iterations {kept}")
+                    run = _restored(run, kept_dir, kept, log)
             plan.append(run)
     return plan
 

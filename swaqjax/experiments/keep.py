@@ -14,7 +14,14 @@ A kept folder `results/<robot>/<run>/` is a policy folder (swaqjax/deploy/bundle
                         rows give the same bytes)
     sessions.jsonl      the grid's training sessions (card, commit, command), if any
     eval.json           the run's evaluation, if it has one
-    kept.json           {"schema", "run", "checkpoint", "finished", "kept_keys", "actor_params", "source"}
+    kept.json           {"schema", "run", "checkpoint", "finished", "kept_keys", "actor_params", "source",
+                         "resume"}
+    resume.tar.xz       with `resumable` (`keep --resumable`) only: what `train --resume` needs to go on
+                        on another machine -- the run's config.json, its whole metrics.jsonl (every key,
+                        the rows before the checkpoint), sessions.jsonl and the latest checkpoint
+                        (params, optimiser state, the envs' curriculum levels; tens of MB for the paper's
+                        4096 envs). `restore_run` (`experiments restore --kept DIR`) unpacks it into
+                        runs/<run>/; the grid does so itself for a kept run it is to train further.
 
 Keeping needs the deploy extra (onnx, onnxruntime: `pip install -e ".[deploy]"`).
 `read_actor(folder)` gives the variables back as nested dicts of NumPy arrays: `actor.apply(
@@ -27,10 +34,12 @@ import gzip
 import json
 import os
 import shutil
+import tarfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from swaqjax import metrics as M
+from swaqjax.checkpoint import CHECKPOINT_SUBDIR, CheckpointError
 from swaqjax.experiments import outcomes as O
 from swaqjax.experiments import runs as R
 
@@ -77,11 +86,101 @@ def export_policy(run_dir: Path, folder: Path, iteration: int, log: Any = print)
     return export_run(run_dir, folder, checkpoint=iteration, parity_steps=KEEP_PARITY_STEPS, log=log)
 
 
+def _tar_info(member: tarfile.TarInfo) -> tarfile.TarInfo:
+    """A member with no owner and no time: the same run gives the same archive bytes."""
+    member.uid = member.gid = 0
+    member.uname = member.gname = ""
+    member.mtime = 0
+    member.mode = 0o755 if member.isdir() else 0o644
+    return member
+
+
+def _metrics_before(path: Path, iteration: int) -> bytes:
+    """The lines of a metrics.jsonl whose row has `iteration` < `iteration`, as they are (what a
+    resume from that checkpoint keeps; a torn line is dropped)."""
+    out = []
+    for line in Path(path).read_bytes().splitlines(keepends=True):
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(row, dict) and row.get(M.ITERATION, iteration) < iteration:
+            out.append(line if line.endswith(b"\n") else line + b"\n")
+    return b"".join(out)
+
+
+def pack_resume(run_dir: Path, iteration: int, path: Path) -> Path:
+    """Write `path` (tar.xz) with what resuming `run_dir` from checkpoint `iteration` needs, under
+    the run's name: config.json, metrics.jsonl (rows before `iteration`), sessions.jsonl (if any),
+    checkpoints/<iteration>/ (module docstring). Members sorted, no owners or times."""
+    import io
+
+    run_dir = Path(run_dir)
+    name = run_dir.name
+    ckpt = run_dir / CHECKPOINT_SUBDIR / str(iteration)
+    if not ckpt.is_dir():
+        raise FileNotFoundError(f"{ckpt} does not exist: no checkpoint {iteration} to pack")
+    with tarfile.open(path, "w:xz", preset=6) as tar:
+        for fname in (R.CONFIG_FILE, R.SESSIONS_FILE):
+            if (run_dir / fname).is_file():
+                tar.add(run_dir / fname, f"{name}/{fname}", filter=_tar_info)
+        text = _metrics_before(run_dir / R.METRICS_FILE, iteration)
+        info = _tar_info(tarfile.TarInfo(f"{name}/{R.METRICS_FILE}"))
+        info.size = len(text)
+        tar.addfile(info, io.BytesIO(text))
+        for p in [ckpt, *sorted(ckpt.rglob("*"))]:
+            tar.add(p, f"{name}/{p.relative_to(run_dir).as_posix()}", recursive=False, filter=_tar_info)
+    return Path(path)
+
+
+def restore_run(kept_dir: Path, runs_dir: Path = R.RUNS_DIR, force: bool = False, log: Any = print) -> Path:
+    """Unpack the resume pack of a kept folder (`keep_run(..., resumable=True)`) into
+    `runs_dir/<run>/` and return that run directory: `train --resume` (or the grid) goes on from
+    the kept checkpoint. FileNotFoundError if the folder was kept without its pack;
+    FileExistsError if the run directory exists already at that checkpoint or further (nothing to
+    do), or behind it without `force` (which replaces it); CheckpointError if the unpacked
+    checkpoint cannot be read."""
+    kept_dir = Path(kept_dir)
+    manifest = R.read_kept_manifest(kept_dir)
+    pack = kept_dir / R.RESUME_FILE
+    if not manifest.get("resume") or not pack.is_file():
+        raise FileNotFoundError(f"{kept_dir} was kept without its checkpoint ({R.RESUME_FILE}): keep it again where "
+                                f"runs/{manifest.get('run', kept_dir.name)} is, with python -m swaqjax.experiments "
+                                "keep --resumable --run DIR")
+    name, iteration = manifest["run"], int(manifest["resume"]["checkpoint"])
+    dest = Path(runs_dir) / name
+    have = R.checkpoint_iterations(dest) if dest.is_dir() else []
+    if have and have[-1] >= iteration:
+        raise FileExistsError(f"{dest} already has checkpoint {have[-1]} (the kept one is {iteration}): nothing to restore")
+    if dest.exists() and not force:
+        raise FileExistsError(f"{dest} exists ({f'checkpoint {have[-1]}' if have else 'no checkpoint'}, the kept one is "
+                              f"{iteration}): pass --force to replace it with the kept run")
+    tmp = Path(runs_dir) / f".{name}.restore"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    with tarfile.open(pack, "r:xz") as tar:
+        if any(not (m.name == name or m.name.startswith(name + "/")) for m in tar.getmembers()):
+            raise CheckpointError(f"{pack} holds files outside {name}/: not a resume pack of this run")
+        tar.extractall(tmp, filter="data")
+    got = R.checkpoint_iterations(tmp / name)
+    if got != [iteration]:
+        shutil.rmtree(tmp)
+        raise CheckpointError(f"{pack} should hold checkpoint {iteration} but holds {got}: keep the run again")
+    if dest.exists():
+        shutil.rmtree(dest)
+    os.replace(tmp / name, dest)
+    tmp.rmdir()
+    log(f"restored {dest} at checkpoint {iteration} from {kept_dir}: "
+        f"python -m swaqjax.train --run {dest} --resume goes on from there")
+    return dest
+
+
 def keep_run(run_dir: Path, results_root: Path = R.RESULTS_DIR, allow_unfinished: bool = False,
-             log: Any = print) -> Path:
+             log: Any = print, resumable: bool = False) -> Path:
     """Write the kept folder of `run_dir` (module docstring) under `results_root/<robot>/` and
     return it. Replaces an older kept copy. ValueError for a run that has not finished (unless
-    `allow_unfinished`) or has no checkpoint."""
+    `allow_unfinished`) or has no checkpoint. `resumable`: also pack its latest checkpoint
+    (resume.tar.xz), so another machine can train it further (`restore_run`)."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"run directory {run_dir} does not exist: pass --run runs/NAME")
@@ -101,10 +200,14 @@ def keep_run(run_dir: Path, results_root: Path = R.RESULTS_DIR, allow_unfinished
     for name in (R.SESSIONS_FILE, R.EVAL_FILE):
         if (run_dir / name).is_file():
             shutil.copy2(run_dir / name, tmp / name)
+    resume = None
+    if resumable:
+        pack = pack_resume(run_dir, rec.done, tmp / R.RESUME_FILE)
+        resume = {"file": R.RESUME_FILE, "checkpoint": rec.done, "bytes": pack.stat().st_size}
     manifest = {
         "schema": SCHEMA, "run": rec.name, "checkpoint": rec.done, "finished": rec.finished,
         "iterations": rec.iterations, "rows": len(rows), "kept_keys": list(KEPT_KEYS),
-        "actor_params": int(contract["source"]["params_deploy"]), "source": str(run_dir),
+        "actor_params": int(contract["source"]["params_deploy"]), "source": str(run_dir), "resume": resume,
     }
     (tmp / R.KEPT_MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
     if dest.exists():
@@ -115,5 +218,6 @@ def keep_run(run_dir: Path, results_root: Path = R.RESULTS_DIR, allow_unfinished
 
     (dest / README_FILE).write_text(readme(contract, dest))  # its commands name the kept folder, not the staging one
     size = sum(p.stat().st_size for p in dest.iterdir())
-    log(f"kept {run_dir} (checkpoint {rec.done}, {len(rows)} rows) in {dest} ({size / 1e6:.1f} MB)")
+    log(f"kept {run_dir} (checkpoint {rec.done}, {len(rows)} rows{', resumable' if resumable else ''}) in {dest} "
+        f"({size / 1e6:.1f} MB)")
     return dest

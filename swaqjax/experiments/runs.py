@@ -35,6 +35,7 @@ SESSIONS_FILE = "sessions.jsonl"
 METRICS_FILE = "metrics.jsonl"
 KEPT_METRICS_FILE = "metrics.jsonl.gz"
 KEPT_MANIFEST = "kept.json"
+RESUME_FILE = "resume.tar.xz"
 EVAL_FILE = "eval.json"
 UNKNOWN_DEVICE = "unknown"
 
@@ -177,12 +178,18 @@ def read_run_dir(run_dir: Path) -> RunRecord:
                      _read_json(run_dir / EVAL_FILE), steps[-1] if steps else None)
 
 
+def read_kept_manifest(kept_dir: Path) -> dict:
+    """The kept.json of a kept folder; CheckpointError if it has none."""
+    manifest = _read_json(Path(kept_dir) / KEPT_MANIFEST)
+    if manifest is None:
+        raise CheckpointError(f"{kept_dir} has no {KEPT_MANIFEST}: not a kept run (python -m swaqjax.experiments keep)")
+    return manifest
+
+
 def read_kept_dir(kept_dir: Path) -> RunRecord:
     """A kept folder (swaqjax.experiments.keep): its manifest gives the checkpoint it was kept at."""
     kept_dir = Path(kept_dir)
-    manifest = _read_json(kept_dir / KEPT_MANIFEST)
-    if manifest is None:
-        raise CheckpointError(f"{kept_dir} has no {KEPT_MANIFEST}: not a kept run (python -m swaqjax.experiments keep)")
+    manifest = read_kept_manifest(kept_dir)
     return RunRecord(kept_dir.name, kept_dir, "results", read_config(kept_dir), read_gz_metrics(kept_dir / KEPT_METRICS_FILE),
                      read_sessions(kept_dir / SESSIONS_FILE), _read_json(kept_dir / EVAL_FILE), manifest.get("checkpoint"))
 
