@@ -4,12 +4,13 @@ Layout of a run directory::
 
     runs/<name>/config.json                      the run's config (`write_config`, sorted keys)
     runs/<name>/checkpoints/<iteration>/state/   the train state pytree (Orbax StandardSave)
-    runs/<name>/checkpoints/<iteration>/meta/    {"schema_version", "iteration", "config_hash"} (JSON)
+    runs/<name>/checkpoints/<iteration>/meta/    {"schema_version", "iteration", "config_hash", "kind"} (JSON)
 
 What is stored: every leaf of the state pytree passed to `Checkpointer.save` -- typically a
 flax.struct dataclass holding network params, the optax optimiser state, normaliser statistics,
 the env state (curriculum levels included), the PRNG key and the iteration counter -- with its
-shape and dtype, plus the small JSON metadata item above. The pytree *structure* itself is not
+shape and dtype, plus the small JSON metadata item above. Its "kind" is "full" for those, and
+"portable" for the smaller part that `keep --resumable` packs (swaqjax.train.portable_view). The pytree *structure* itself is not
 stored in a usable form: `restore` needs a target with the same structure (a freshly initialised
 state, or its `jax.ShapeDtypeStruct` abstraction) and fills it in.
 
@@ -46,6 +47,9 @@ import jax
 import numpy as np
 
 SCHEMA_VERSION = 1
+# what a checkpoint holds (its metadata's "kind"): the whole train state, or its portable part
+FULL, PORTABLE = "full", "portable"
+KINDS = (FULL, PORTABLE)
 CHECKPOINT_SUBDIR = "checkpoints"
 CONFIG_FILE = "config.json"
 _STATE = "state"
@@ -368,6 +372,11 @@ class Checkpointer:
             raise self._corrupt(it, "metadata", ValueError(f"unexpected metadata {meta!r}"))
         return meta
 
+    def kind(self, iteration: int | None = None) -> str:
+        """FULL or PORTABLE: what checkpoint `iteration` (latest if None) holds (one written
+        before kinds were recorded is FULL)."""
+        return self.metadata(iteration).get("kind", FULL)
+
     def stored_keys(self, path: Sequence[str], iteration: int | None = None) -> set[str] | None:
         """The keys of the dict at `path` (e.g. ("env_state", "metrics")) in the stored state of a
         checkpoint (latest if None), read from its metadata without loading arrays; None if the
@@ -386,8 +395,10 @@ class Checkpointer:
 
     # -- save / restore ----------------------------------------------------------------
 
-    def save(self, iteration: int, state: Any) -> None:
-        """Write `state` as the checkpoint of `iteration`; returns once it is on disk.
+    def save(self, iteration: int, state: Any, kind: str = FULL) -> None:
+        """Write `state` as the checkpoint of `iteration`; returns once it is on disk. `kind`
+        (FULL or PORTABLE, recorded in its metadata) says what the state holds: the trainer's
+        whole state, or its portable part (swaqjax.train.portable_view).
 
         Checkpoints of iterations >= `iteration` already on disk (left by a run that was resumed
         from an older checkpoint) are deleted first, so the directory holds one consistent
@@ -405,7 +416,9 @@ class Checkpointer:
             mgr.delete(s)
         if stale:
             mgr.reload()
-        meta = {"schema_version": SCHEMA_VERSION, "iteration": iteration, "config_hash": self._hash()}
+        if kind not in KINDS:
+            raise ValueError(f"kind = {kind!r}: one of {', '.join(KINDS)}")
+        meta = {"schema_version": SCHEMA_VERSION, "iteration": iteration, "config_hash": self._hash(), "kind": kind}
         saved = mgr.save(
             iteration,
             args=ocp.args.Composite(**{_STATE: ocp.args.StandardSave(state), _META: ocp.args.JsonSave(meta)}),

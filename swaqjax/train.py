@@ -43,7 +43,7 @@ from swaqjax.algo import update as U
 from swaqjax.algo.gae import compute_gae, normalize
 from swaqjax.algo.losses import RunningStats
 from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
-from swaqjax.checkpoint import Checkpointer, write_config
+from swaqjax.checkpoint import PORTABLE, Checkpointer, write_config
 from swaqjax.env import LocomotionEnv
 from swaqjax.env.backend import (overflow_flags, raise_on_overflow, resolve_impl,
                                  with_resolved_impl)
@@ -99,11 +99,14 @@ def build_trainer(cfg: C.TrainConfig, devices: Sequence[jax.Device] | None = Non
     return Trainer(cfg, env, Policy(actor, critic, method), U.make_optimizer(cfg.ppo), index, groups, mesh)
 
 
-def init_state(tr: Trainer, key: jax.Array) -> TrainState:
-    """Fresh parameters, optimiser, target statistics, N reset envs and zero recurrent state."""
+def init_state(tr: Trainer, key: jax.Array, tiles: tuple[jax.Array, jax.Array] | None = None) -> TrainState:
+    """Fresh parameters, optimiser, target statistics, N reset envs and zero recurrent state.
+    `tiles` ([N] levels, [N] columns): env i starts on tile (level[i], col[i]) instead of a
+    random one at a level up to `max_init_level` (a portable checkpoint's curriculum)."""
     cfg, n = tr.cfg, tr.cfg.env.num_envs
     k_env, k_len, k_actor, k_critic, k_run = jax.random.split(key, 5)
-    env_state = jax.vmap(tr.env.reset)(jax.random.split(k_env, n))
+    keys = jax.random.split(k_env, n)
+    env_state = jax.vmap(tr.env.reset)(keys) if tiles is None else jax.vmap(tr.env.reset_on)(keys, *tiles)
     # rsl_rl's init_at_random_ep_len: spread the first time-outs over an episode, so resets
     # (and the curriculum) do not all happen in the same iteration
     steps = jax.random.randint(k_len, (n,), 0, cfg.env.physics.episode_steps)
@@ -290,6 +293,27 @@ def from_checkpoint_view(tr: Trainer, view: TrainState) -> TrainState:
     return view.replace(env_state=view.env_state.replace(data=template.replace(**view.env_state.data)))
 
 
+def portable_view(ts: TrainState) -> dict:
+    """What a portable checkpoint stores (`experiments keep --resumable`): the learner (params,
+    optimiser state, target statistics, learning rate), the PRNG key, the iteration, and each env's
+    curriculum tile ("level", "col": [N] int32) -- not the envs' physics state, observations or
+    recurrent state, which are two thirds of a full checkpoint at the paper's 4096 envs."""
+    info = ts.env_state.info
+    return {"params": ts.params, "opt_state": ts.opt_state, "target_stats": ts.target_stats,
+            "learning_rate": ts.learning_rate, "rng": ts.rng, "iteration": ts.iteration,
+            "level": info.level, "col": info.col}
+
+
+def from_portable_view(tr: Trainer, view: dict) -> TrainState:
+    """A train state from a portable view: its learner, key and iteration, every env on a new
+    episode of its stored tile with zero recurrent state (as at the start of a run, episode
+    lengths spread; rsl_rl's resume does the same, without the tiles)."""
+    k_env, k_run = jax.random.split(view["rng"])
+    fresh = init_state(tr, k_env, tiles=(view["level"], view["col"]))
+    return fresh.replace(params=view["params"], opt_state=view["opt_state"], target_stats=view["target_stats"],
+                         learning_rate=view["learning_rate"], rng=k_run, iteration=view["iteration"])
+
+
 def check_overflow(tr: Trainer, ts: TrainState, where: str, labels: Sequence[str] = ()) -> None:
     """CapacityOverflow if MJX-Warp dropped contacts or constraint rows in any env of `ts` (its
     flags are sticky: a check after a chunk sees every step of it); nothing for the JAX impl.
@@ -350,21 +374,36 @@ def train_seeds(cfg: C.TrainConfig, seeds: Sequence[int], run_dirs: Sequence[Pat
     return _train(cfg, seeds, run_dirs, resume, log, progress_stream, time_limit_s, group=True)
 
 
-def _restore(tr: Trainer, ckpt: Checkpointer) -> TrainState:
-    """The latest checkpoint of `ckpt` as a full train state (mjx.Data rebuilt).
+def restore_view(tr: Trainer, ckpt: Checkpointer, iteration: int | None = None) -> TrainState | dict:
+    """Checkpoint `iteration` (latest if None) of `ckpt` as stored: a `checkpoint_view` state (a
+    full checkpoint) or a `portable_view` dict (a portable one); `restored_params` reads either.
 
-    A checkpoint written before the env gained a metric (e.g. `physics/failed`) restores with the
-    new metric's per-env values at 0: `env_state.metrics` are the last step's outputs, which the
-    next step overwrites before anything reads them. Any other difference is refused."""
+    A full checkpoint written before the env gained a metric (e.g. `physics/failed`) restores
+    with the new metric's per-env values at 0: `env_state.metrics` are the last step's outputs,
+    which the next step overwrites before anything reads them. Any other difference is refused."""
+    if ckpt.kind(iteration) == PORTABLE:
+        return ckpt.restore(jax.eval_shape(lambda: portable_view(init_state(tr, jax.random.key(0)))), iteration)
     target = jax.eval_shape(lambda: checkpoint_view(init_state(tr, jax.random.key(0))))
     metrics = target.env_state.metrics
-    stored = ckpt.stored_keys(("env_state", "metrics"))
+    stored = ckpt.stored_keys(("env_state", "metrics"), iteration)
     if stored is not None and stored <= set(metrics):  # restore what it has (a key it lacks is refused)
         target = target.replace(env_state=target.env_state.replace(metrics={k: metrics[k] for k in stored}))
-    view = ckpt.restore(_with_shardings(target, shardings(tr, target)))
+    view = ckpt.restore(_with_shardings(target, shardings(tr, target)), iteration)
     kept = view.env_state.metrics
     full = {k: kept[k] if k in kept else jnp.zeros(v.shape, v.dtype) for k, v in metrics.items()}
-    return from_checkpoint_view(tr, view.replace(env_state=view.env_state.replace(metrics=full)))
+    return view.replace(env_state=view.env_state.replace(metrics=full))
+
+
+def restored_params(view: TrainState | dict) -> dict:
+    """The `params` of what `restore_view` returned."""
+    return view["params"] if isinstance(view, dict) else view.params
+
+
+def _restore(tr: Trainer, ckpt: Checkpointer) -> TrainState:
+    """The latest checkpoint of `ckpt` as a full train state (mjx.Data rebuilt; a portable
+    checkpoint's envs on new episodes of their tiles: `from_portable_view`)."""
+    view = restore_view(tr, ckpt)
+    return from_portable_view(tr, view) if isinstance(view, dict) else from_checkpoint_view(tr, view)
 
 
 def _train(cfg: C.TrainConfig, seeds: Sequence[int], dirs: Sequence[Path], resume: bool, log: Any, progress_stream,
@@ -407,6 +446,9 @@ def _train(cfg: C.TrainConfig, seeds: Sequence[int], dirs: Sequence[Path], resum
                       for r, c in zip(runs, configs)]
             if resume:
                 log(f"resumed {', '.join(map(str, dirs))} at iteration {int(states[0].iteration)}")
+                if any(r.ckpt.kind() == PORTABLE for r in runs):
+                    log("  from a portable checkpoint (experiments keep --resumable): every env begins a new "
+                        "episode on its curriculum tile, so the next iterations' episodes are shorter")
             ts = place(tr, S.stack(states) if group else states[0])
             del states
             program = loop.Program(make_chunk=partial(make_chunk_fn, tr),

@@ -336,6 +336,15 @@ def test_real_run_kept_resumable_trains_further_on_another_machine(real, tmp_pat
     more = [o for o in OVERRIDES if not o.startswith("iterations=")] + ["iterations=3"]
     plan = plan_grid("go1", ["mlp"], [0], "smoke", more, tmp_path / "b", results_root=results, log=logs.append)
     assert [(r.state, r.done) for r in plan] == [("resume", 2)] and logs[0].startswith(f"restored {tmp_path / 'b'}")
+    from swaqjax.eval import load_run, restore_params
+    from swaqjax.train import build_trainer
+
+    with Checkpointer(tmp_path / "b" / "go1_mlp_s0", keep=1) as ck:
+        assert ck.kind() == "portable"
+    tr = build_trainer(load_run(real.runs / "go1_mlp_s0"))
+    for a, b in zip(jax.tree.leaves(restore_params(tr, real.runs / "go1_mlp_s0", 2)),
+                    jax.tree.leaves(restore_params(tr, tmp_path / "b" / "go1_mlp_s0", 2))):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     G.run_grid(plan, log=lambda *a: None, results_root=None)
     rows = read_metrics(tmp_path / "b" / "go1_mlp_s0" / R.METRICS_FILE)
     before = read_metrics(real.runs / "go1_mlp_s0" / R.METRICS_FILE)

@@ -4,6 +4,8 @@ refused. (A real run kept and reported from both places: tests/test_experiments_
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -76,9 +78,14 @@ def test_restore_needs_a_resume_pack_and_checks_what_it_unpacks(tmp_path):
     (kept / R.KEPT_MANIFEST).write_text('{"run": "go1_swaq_s0", "checkpoint": 2, "resume": null}')
     with pytest.raises(FileNotFoundError, match="kept without its checkpoint.*keep --resumable"):
         K.restore_run(kept, tmp_path / "elsewhere")
-    # the pack holds the rows before its checkpoint, and the same run packs to the same bytes
-    a, b = K.pack_resume(run, 2, kept / R.RESUME_FILE), K.pack_resume(run, 2, tmp_path / "b.tar.xz")
-    assert a.read_bytes() == b.read_bytes()
+    # a pack of checkpoint 2 (the fake run's own, as `portable_copy` writes a real run's), and the rows before it
+    fake = tmp_path / "pack" / run.name
+    shutil.copytree(run, fake)
+    (fake / R.METRICS_FILE).write_bytes(K._metrics_before(run / R.METRICS_FILE, 2))
+    with Checkpointer(fake, keep=2) as ck:
+        ck.delete(3)
+    a, b = K.tar_dir(fake, kept / R.RESUME_FILE), K.tar_dir(fake, tmp_path / "b.tar.xz")
+    assert a.read_bytes() == b.read_bytes()  # no owners or times in it
     (kept / R.KEPT_MANIFEST).write_text('{"run": "go1_swaq_s0", "checkpoint": 2, "resume": {"checkpoint": 2}}')
     dest = K.restore_run(kept, tmp_path / "elsewhere", log=lambda s: None)
     assert [r["iteration"] for r in read_metrics(dest / R.METRICS_FILE)] == [0, 1]

@@ -11,7 +11,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
-import jax
 
 from swaqjax import config as C
 from swaqjax.checkpoint import CONFIG_FILE, Checkpointer, CheckpointError, read_config
@@ -72,13 +71,10 @@ def with_eval_overrides(cfg: C.TrainConfig, overrides: Sequence[str]) -> C.Train
 
 def restore_params(tr: Any, run_dir: Path, iteration: int) -> dict:
     """`params` ({"actor", "critic"}) of checkpoint `iteration`, restored as train.py resumes."""
-    from swaqjax.train import _with_shardings, checkpoint_view, init_state, shardings
+    from swaqjax.train import restore_view, restored_params
 
-    cfg = tr.cfg
-    target = jax.eval_shape(lambda: checkpoint_view(init_state(tr, jax.random.key(cfg.seed))))
-    with Checkpointer(run_dir, keep=max(cfg.keep_checkpoints, 1)) as ckpt:
-        state = ckpt.restore(_with_shardings(target, shardings(tr, target)), iteration=iteration)
-    return state.params
+    with Checkpointer(run_dir, keep=max(tr.cfg.keep_checkpoints, 1)) as ckpt:
+        return restored_params(restore_view(tr, ckpt, iteration))
 
 
 def load_policy(folder: Path) -> tuple[C.TrainConfig, dict, dict]:

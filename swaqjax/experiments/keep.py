@@ -18,10 +18,13 @@ A kept folder `results/<robot>/<run>/` is a policy folder (swaqjax/deploy/bundle
                          "resume"}
     resume.tar.xz       with `resumable` (`keep --resumable`) only: what `train --resume` needs to go on
                         on another machine -- the run's config.json, its whole metrics.jsonl (every key,
-                        the rows before the checkpoint), sessions.jsonl and the latest checkpoint
-                        (params, optimiser state, the envs' curriculum levels; tens of MB for the paper's
-                        4096 envs). `restore_run` (`experiments restore --kept DIR`) unpacks it into
-                        runs/<run>/; the grid does so itself for a kept run it is to train further.
+                        the rows before the checkpoint), sessions.jsonl and the latest checkpoint as a
+                        portable one (params, optimiser state, target statistics, PRNG key, each env's
+                        curriculum tile: swaqjax.train.portable_view; about 15 MB for the G1's SWAQ, a
+                        third of the full checkpoint at 4096 envs). `restore_run` (`experiments restore
+                        --kept DIR`) unpacks it into runs/<run>/; the grid does so itself for a kept run
+                        it is to train further. The resumed run's envs begin new episodes on their
+                        tiles, so it is not bit-equal to an uninterrupted one (a same-machine resume is).
 
 Keeping needs the deploy extra (onnx, onnxruntime: `pip install -e ".[deploy]"`).
 `read_actor(folder)` gives the variables back as nested dicts of NumPy arrays: `actor.apply(
@@ -39,7 +42,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from swaqjax import metrics as M
-from swaqjax.checkpoint import CHECKPOINT_SUBDIR, CheckpointError
+from swaqjax.checkpoint import CheckpointError
 from swaqjax.experiments import outcomes as O
 from swaqjax.experiments import runs as R
 
@@ -109,28 +112,47 @@ def _metrics_before(path: Path, iteration: int) -> bytes:
     return b"".join(out)
 
 
-def pack_resume(run_dir: Path, iteration: int, path: Path) -> Path:
-    """Write `path` (tar.xz) with what resuming `run_dir` from checkpoint `iteration` needs, under
-    the run's name: config.json, metrics.jsonl (rows before `iteration`), sessions.jsonl (if any),
-    checkpoints/<iteration>/ (module docstring). Members sorted, no owners or times."""
-    import io
+def portable_copy(run_dir: Path, iteration: int, dest: Path) -> Path:
+    """Write `dest/<run name>/`: the run's config.json, metrics.jsonl (rows before `iteration`),
+    sessions.jsonl (if any) and checkpoint `iteration` as a portable one (swaqjax.train.
+    portable_view; the run's config builds the trainer that reads it, on this machine's CPU or
+    GPU); returns that folder."""
+    import jax
 
-    run_dir = Path(run_dir)
-    name = run_dir.name
-    ckpt = run_dir / CHECKPOINT_SUBDIR / str(iteration)
-    if not ckpt.is_dir():
-        raise FileNotFoundError(f"{ckpt} does not exist: no checkpoint {iteration} to pack")
+    from swaqjax.checkpoint import PORTABLE, Checkpointer, read_config, write_config
+    from swaqjax.eval import load_run
+    from swaqjax.train import build_trainer, portable_view, restore_view
+
+    run_dir, out = Path(run_dir), Path(dest) / Path(run_dir).name
+    config = read_config(run_dir)
+    tr = build_trainer(load_run(run_dir))
+    with Checkpointer(run_dir, keep=1) as ckpt:
+        view = restore_view(tr, ckpt, iteration)
+    view = jax.device_get(view if isinstance(view, dict) else portable_view(view))
+    write_config(out, config)
+    (out / R.METRICS_FILE).write_bytes(_metrics_before(run_dir / R.METRICS_FILE, iteration))
+    if (run_dir / R.SESSIONS_FILE).is_file():
+        shutil.copy2(run_dir / R.SESSIONS_FILE, out / R.SESSIONS_FILE)
+    with Checkpointer(out, keep=1, config=config) as ckpt:
+        ckpt.save(iteration, view, kind=PORTABLE)
+    return out
+
+
+def tar_dir(src: Path, path: Path) -> Path:
+    """Write `path` (tar.xz) with the tree of `src` under its name, members sorted, no owners or times."""
+    src = Path(src)
     with tarfile.open(path, "w:xz", preset=6) as tar:
-        for fname in (R.CONFIG_FILE, R.SESSIONS_FILE):
-            if (run_dir / fname).is_file():
-                tar.add(run_dir / fname, f"{name}/{fname}", filter=_tar_info)
-        text = _metrics_before(run_dir / R.METRICS_FILE, iteration)
-        info = _tar_info(tarfile.TarInfo(f"{name}/{R.METRICS_FILE}"))
-        info.size = len(text)
-        tar.addfile(info, io.BytesIO(text))
-        for p in [ckpt, *sorted(ckpt.rglob("*"))]:
-            tar.add(p, f"{name}/{p.relative_to(run_dir).as_posix()}", recursive=False, filter=_tar_info)
+        for p in [src, *sorted(src.rglob("*"))]:
+            tar.add(p, (Path(src.name) / p.relative_to(src)).as_posix(), recursive=False, filter=_tar_info)
     return Path(path)
+
+
+def pack_resume(run_dir: Path, iteration: int, path: Path) -> Path:
+    """Write the resume pack `path` of `run_dir` at checkpoint `iteration`: `portable_copy`, tarred (xz)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        return tar_dir(portable_copy(run_dir, iteration, Path(tmp)), path)
 
 
 def restore_run(kept_dir: Path, runs_dir: Path = R.RUNS_DIR, force: bool = False, log: Any = print) -> Path:
