@@ -3,6 +3,7 @@
 # run left on the machine), evaluate, optionally benchmark, and pack what comes back under $OUT (<= 8 files):
 #   results.tar (logs, metrics, config, eval.json, plots, bench JSON) and run.tar.partNN (checkpoint).
 #   TRAIN_MIN=7 EVAL=1 BENCH=0 bash experiments/gpu/proof.sh
+# A run kept resumable in results/ROBOT/RUN (experiments keep --resumable) is restored first on a fresh machine.
 #   BENCH=1 BENCH_ARGS='--reps 2 --no-split' ...   (extra bench arguments)
 #   RUN=go1_s24 TRAIN_SET='env.physics.solver_iterations=2 env.physics.ls_iterations=4' TRAIN_MIN=8 ...
 #                                                   (extra --set of a new run; a resumed run keeps its config)
@@ -18,6 +19,10 @@ quiet() { grep -v -E '^Failed to import (mujoco_)?warp:'; }
 # a call cut short by its time limit still brings back the live log and metrics (copied to $OUT as they grow)
 ( while sleep 10; do cp "runs/$RUN/metrics.jsonl" "$OUT/metrics.jsonl" 2>/dev/null; done ) &
 copier=$!
+if [ ! -d "runs/$RUN/checkpoints" ] && [ -f "results/$ROBOT/$RUN/resume.tar.xz" ]; then
+  # a fresh machine: the run kept in the repository (experiments keep --resumable) goes on from there
+  python3 -m swaqjax.experiments restore --kept "results/$ROBOT/$RUN" --runs-dir runs 2>&1 | quiet | tee "$OUT/restore.log"
+fi
 if [ "${TRAIN_MIN:-0}" != "0" ]; then
   resume=""; [ -d "runs/$RUN/checkpoints" ] && resume="--resume"
   python3 -m swaqjax.train --robot "$ROBOT" --run "$RUN" $resume --time-limit-min "$TRAIN_MIN" \
