@@ -51,7 +51,22 @@ def test_ctrl_c_with_nothing_to_save_exits_at_once(capfd):
     assert not stop.requested and "aborted:" in capfd.readouterr().err
 
 
-def test_run_in_worker_keeps_the_main_thread_free_for_the_signal():
+@pytest.fixture
+def sigint_default():
+    """SIGINT at Python's default handler for the test (a shell's background job inherits it
+    ignored, and `Interrupts` then rightly installs nothing), restored afterwards."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_an_ignored_sigint_stays_ignored(sigint_default):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # nohup, or a background job of a shell
+    with _interrupts([]) as stop:
+        assert not stop.installed and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+
+
+def test_run_in_worker_keeps_the_main_thread_free_for_the_signal(sigint_default):
     lines = []
     stop = _interrupts(lines)
     with stop:
