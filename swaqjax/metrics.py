@@ -13,6 +13,7 @@ values (NaN, +-inf) are written as JSON `null` (strict JSON has no NaN) and read
 Metric keys (what the trainer emits; plots use them):
 
     iteration, episode/return, episode/length, terrain/mean_level, terrain/max_level,
+    terrain/level_<type> (the mean level on each terrain type's columns, e.g. terrain/level_stairs_up),
     tracking/vx_error, physics/failed (share of env-steps whose physics step failed),
     reward/<term> (e.g. reward/tracking_lin_vel), loss/total, loss/policy, loss/value, loss/entropy,
     loss/recon, recon/velocity, recon/observation, recon/height_scan, ppo/kl, ppo/learning_rate,
@@ -37,6 +38,7 @@ EPISODE_RETURN = "episode/return"
 EPISODE_LENGTH = "episode/length"
 TERRAIN_MEAN_LEVEL = "terrain/mean_level"
 TERRAIN_MAX_LEVEL = "terrain/max_level"
+TERRAIN_LEVEL_PREFIX = "terrain/level_"  # + a terrain type: the mean level of the envs on that type's columns
 TRACKING_VX_ERROR = "tracking/vx_error"
 PHYSICS_FAILED = "physics/failed"
 REWARD_PREFIX = "reward/"

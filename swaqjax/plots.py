@@ -150,7 +150,8 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
     """The figures of `plot_training_curves`, by file name ("curves.png": Figure, ...).
 
     curves.png: the paper's panels (mean episode return, mean terrain level, `reward/tracking_lin_vel`)
-    against iteration. losses.png: total/policy/value/entropy/reconstruction losses, KL, learning
+    against iteration; the level panel also draws each terrain type's mean level
+    (`terrain/level_<type>`, smoothed) where the metrics have them. losses.png: total/policy/value/entropy/reconstruction losses, KL, learning
     rate, throughput, action std and the share of step rewards clipped to 0. rewards.png: every
     `reward/*` term in a grid (reward-table order, then others). `smooth` is the moving-average
     window in iterations. A metric absent from the file, or one with only null values (e.g.
@@ -163,8 +164,15 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
     figures = {}
 
     fig, axes = _figure(1, len(PAPER_PANELS), 4.2, 3.2)
+    by_type = sorted(k for k in series if k.startswith(M.TERRAIN_LEVEL_PREFIX))
     for ax, (key, name, ylabel) in zip(axes, PAPER_PANELS):
-        if key in series:
+        if key == M.TERRAIN_MEAN_LEVEL and key in series and by_type:  # the mean, and each terrain type's
+            for k in by_type:
+                ax.plot(it, smooth_curve(series[k], smooth), linewidth=1.0, label=k[len(M.TERRAIN_LEVEL_PREFIX):])
+            _curve(ax, it, series[key], smooth, color="k", label="mean")
+            _style(ax, name, ylabel)
+            ax.legend(fontsize=6)
+        elif key in series:
             _curve(ax, it, series[key], smooth)
             _style(ax, name, ylabel)
         else:

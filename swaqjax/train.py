@@ -191,6 +191,21 @@ def env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax.
     return out
 
 
+def levels_by_type(levels: jax.Array, cols: jax.Array, col_types: np.ndarray) -> dict[str, jax.Array]:
+    """{`terrain/level_<type>`: the mean curriculum level of the envs on that type's columns} for
+    each terrain type the grid has (levels, cols [N] int; col_types [C], indices into
+    TERRAIN_TYPES). Which type holds the mean level down shows here, not in the mean."""
+    from swaqjax.settings import TERRAIN_TYPES
+
+    types = jnp.asarray(col_types)[cols]
+    out = {}
+    for t in np.unique(col_types):
+        on = types == t
+        out[M.TERRAIN_LEVEL_PREFIX + TERRAIN_TYPES[t]] = (jnp.sum(jnp.where(on, levels, 0)).astype(jnp.float32)
+                                                         / jnp.maximum(jnp.sum(on), 1))
+    return out
+
+
 def zero_reward_frac(reward: jax.Array, terminated: jax.Array) -> jax.Array:
     """Share of the non-terminal transitions whose step reward is exactly 0 (reward, terminated [T, N]).
 
@@ -238,6 +253,7 @@ def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Ar
     metrics.update(loss_metrics)
     metrics["terrain/mean_level"] = jnp.mean(levels.astype(jnp.float32))
     metrics["terrain/max_level"] = jnp.max(levels).astype(jnp.float32)
+    metrics.update(levels_by_type(levels, end.env_state.info.col, tr.env.grid.col_types))
     metrics["value/mean"] = jnp.mean(traj.value)
     metrics[M.ACTION_STD] = jnp.mean(jnp.exp(upd.params["actor"]["params"]["log_std"]))
     metrics[M.ZERO_REWARD_FRAC] = zero_reward_frac(traj.reward, traj.terminated)

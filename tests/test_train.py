@@ -242,6 +242,8 @@ def test_end_to_end_run_writes_config_metrics_checkpoints(run_a):
         assert r["ppo/learning_rate"] == pytest.approx(cfg.ppo.learning_rate)  # fixed schedule
         assert r["time/transitions_per_s"] > 0
         assert 0 <= r["terrain/mean_level"] <= r["terrain/max_level"] < cfg.env.terrain.num_levels
+        by_type = [v for k, v in r.items() if k.startswith("terrain/level_")]
+        assert by_type and min(by_type) - 1e-6 <= r["terrain/mean_level"] <= max(by_type) + 1e-6
         assert r["loss/recon"] > 0 and r["loss/entropy"] > 0
         assert 0 <= r["ppo/zero_reward_frac"] <= 1 and r["policy/action_std"] > 0
     assert len({r["loss/total"] for r in rows}) > 1  # the numbers move between iterations
@@ -969,3 +971,12 @@ def test_ctrl_c_stops_after_the_running_chunk_then_a_second_run_aborts_at_once(r
     assert "continue with: " in out
     with Checkpointer(run_dir, keep=3) as ck:
         assert ck.all_iterations() == [2, 4, stopped]
+
+
+def test_levels_by_type_by_hand():
+    from swaqjax.train import levels_by_type
+
+    got = levels_by_type(jnp.array([0, 3, 5, 2]), jnp.array([0, 1, 2, 0]), np.array([0, 0, 3]))
+    assert sorted(got) == ["terrain/level_slope_up", "terrain/level_stairs_up"]  # types without columns: no key
+    assert float(got["terrain/level_stairs_up"]) == pytest.approx(5 / 3)
+    assert float(got["terrain/level_slope_up"]) == pytest.approx(5.0)

@@ -45,6 +45,7 @@ from swaqjax import metrics as M
 from swaqjax.checkpoint import CheckpointError
 from swaqjax.experiments import outcomes as O
 from swaqjax.experiments import runs as R
+from swaqjax.settings import TERRAIN_TYPES
 
 SCHEMA = "swaqjax.kept/2"  # /2: the kept folder is a policy folder (params.npz, policy.onnx, policy.json)
 KEEP_PARITY_STEPS = 200  # onnxruntime vs JAX steps of the kept ONNX (export's default is 500)
@@ -54,7 +55,7 @@ KEPT_KEYS = O.OUTCOME_KEYS + (
     M.EPISODE_LENGTH, "episode/terminated_frac", M.TERRAIN_MAX_LEVEL, "reward/tracking_ang_vel",
     M.LOSS_TOTAL, M.LOSS_RECON, M.PPO_KL, M.PPO_LEARNING_RATE, M.ACTION_STD, M.ZERO_REWARD_FRAC,
     M.TRANSITIONS_PER_S,
-)
+) + tuple(M.TERRAIN_LEVEL_PREFIX + t for t in TERRAIN_TYPES)
 
 
 def cut_rows(rows: Iterable[Mapping[str, Any]], keys: tuple[str, ...] = KEPT_KEYS) -> list[dict]:
