@@ -10,9 +10,10 @@ What is stored: every leaf of the state pytree passed to `Checkpointer.save` -- 
 flax.struct dataclass holding network params, the optax optimiser state, normaliser statistics,
 the env state (curriculum levels included), the PRNG key and the iteration counter -- with its
 shape and dtype, plus the small JSON metadata item above. Its "kind" is "full" for those, and
-"portable" for the smaller part that `keep --resumable` packs (swaqjax.train.portable_view). The pytree *structure* itself is not
-stored in a usable form: `restore` needs a target with the same structure (a freshly initialised
-state, or its `jax.ShapeDtypeStruct` abstraction) and fills it in.
+"portable" for the smaller part that `keep --resumable` packs (swaqjax.train.portable_view).
+The pytree *structure* itself is not stored in a usable form: `restore` needs a target with
+the same structure (a freshly initialised state, or its `jax.ShapeDtypeStruct` abstraction)
+and fills it in.
 
 PRNG keys: both new-style typed keys (`jax.random.key`) and legacy raw keys
 (`jax.random.PRNGKey`, a uint32 array) are supported. Orbax 0.12 stores a typed key as its raw

@@ -11,7 +11,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
-
 from swaqjax import config as C
 from swaqjax.checkpoint import CONFIG_FILE, Checkpointer, CheckpointError, read_config
 from swaqjax.env.backend import BackendUnavailable
