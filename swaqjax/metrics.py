@@ -161,11 +161,23 @@ def read_metrics(path: Path) -> list[dict]:
     return _read_lines(path)
 
 
+def keep_rows_before(path: Path, iteration: int) -> None:
+    """Rewrite the metrics file `path` (created if missing) with only its rows of `iteration` <
+    `iteration` (a torn last line dropped): what a resume from that checkpoint keeps."""
+    path = Path(path)
+    keep = [r for r in _read_lines(path) if r[ITERATION] < int(iteration)] if path.is_file() else []
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as f:
+        for r in keep:
+            f.write(json.dumps(r, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
 class MetricsWriter:
     """Append metrics rows to a JSON-lines file, flushing after every `write`.
 
-    `resume_from=k` first rewrites the file keeping only rows with `iteration < k` (and drops a
-    torn last line), so a run resumed from the checkpoint of iteration k writes exactly what an
+    `resume_from=k` first rewrites the file keeping only rows with `iteration < k`
+    (`keep_rows_before`), so a run resumed from the checkpoint of iteration k writes exactly what an
     uninterrupted run would. Pass `resume_from=0` for a fresh run (empties the file);
     `resume_from=None` appends to whatever is there.
     """
@@ -174,14 +186,7 @@ class MetricsWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if resume_from is not None:
-            keep = []
-            if self.path.is_file():
-                keep = [r for r in _read_lines(self.path) if r[ITERATION] < int(resume_from)]
-            tmp = self.path.with_name(self.path.name + ".tmp")
-            with open(tmp, "w") as f:
-                for r in keep:
-                    f.write(json.dumps(r, allow_nan=False) + "\n")
-            os.replace(tmp, self.path)
+            keep_rows_before(self.path, resume_from)
         elif self.path.is_file() and self.path.stat().st_size:
             with open(self.path, "rb") as f:  # make sure appended rows start on a new line
                 f.seek(-1, os.SEEK_END)

@@ -195,13 +195,11 @@ def levels_by_type(levels: jax.Array, cols: jax.Array, col_types: np.ndarray) ->
     """{`terrain/level_<type>`: the mean curriculum level of the envs on that type's columns} for
     each terrain type the grid has (levels, cols [N] int; col_types [C], indices into
     TERRAIN_TYPES). Which type holds the mean level down shows here, not in the mean."""
-    from swaqjax.settings import TERRAIN_TYPES
-
     types = jnp.asarray(col_types)[cols]
     out = {}
     for t in np.unique(col_types):
         on = types == t
-        out[M.TERRAIN_LEVEL_PREFIX + TERRAIN_TYPES[t]] = (jnp.sum(jnp.where(on, levels, 0)).astype(jnp.float32)
+        out[M.TERRAIN_LEVEL_PREFIX + C.TERRAIN_TYPES[t]] = (jnp.sum(jnp.where(on, levels, 0)).astype(jnp.float32)
                                                          / jnp.maximum(jnp.sum(on), 1))
     return out
 

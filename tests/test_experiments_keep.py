@@ -15,7 +15,7 @@ from swaqjax.deploy import bundle
 from swaqjax.experiments import keep as K
 from swaqjax.experiments import outcomes as O
 from swaqjax.experiments import runs as R
-from swaqjax.metrics import MetricsWriter, read_metrics
+from swaqjax.metrics import MetricsWriter, keep_rows_before, read_metrics
 
 VARIABLES = {"params": {"lstm": {"w_ih": np.arange(6, dtype=np.float32).reshape(2, 3),
                                  "b": np.array([1.5], np.float32)},
@@ -81,7 +81,7 @@ def test_restore_needs_a_resume_pack_and_checks_what_it_unpacks(tmp_path):
     # a pack of checkpoint 2 (the fake run's own, as `portable_copy` writes a real run's), and the rows before it
     fake = tmp_path / "pack" / run.name
     shutil.copytree(run, fake)
-    (fake / R.METRICS_FILE).write_bytes(K._metrics_before(run / R.METRICS_FILE, 2))
+    keep_rows_before(fake / R.METRICS_FILE, 2)
     with Checkpointer(fake, keep=2) as ck:
         ck.delete(3)
     a, b = K.tar_dir(fake, kept / R.RESUME_FILE), K.tar_dir(fake, tmp_path / "b.tar.xz")

@@ -99,20 +99,6 @@ def _tar_info(member: tarfile.TarInfo) -> tarfile.TarInfo:
     return member
 
 
-def _metrics_before(path: Path, iteration: int) -> bytes:
-    """The lines of a metrics.jsonl whose row has `iteration` < `iteration`, as they are (what a
-    resume from that checkpoint keeps; a torn line is dropped)."""
-    out = []
-    for line in Path(path).read_bytes().splitlines(keepends=True):
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if isinstance(row, dict) and row.get(M.ITERATION, iteration) < iteration:
-            out.append(line if line.endswith(b"\n") else line + b"\n")
-    return b"".join(out)
-
-
 def portable_copy(run_dir: Path, iteration: int, dest: Path) -> Path:
     """Write `dest/<run name>/`: the run's config.json, metrics.jsonl (rows before `iteration`),
     sessions.jsonl (if any) and checkpoint `iteration` as a portable one (swaqjax.train.
@@ -131,7 +117,8 @@ def portable_copy(run_dir: Path, iteration: int, dest: Path) -> Path:
         view = restore_view(tr, ckpt, iteration)
     view = jax.device_get(view if isinstance(view, dict) else portable_view(view))
     write_config(out, config)
-    (out / R.METRICS_FILE).write_bytes(_metrics_before(run_dir / R.METRICS_FILE, iteration))
+    shutil.copy2(run_dir / R.METRICS_FILE, out / R.METRICS_FILE)
+    M.keep_rows_before(out / R.METRICS_FILE, iteration)
     if (run_dir / R.SESSIONS_FILE).is_file():
         shutil.copy2(run_dir / R.SESSIONS_FILE, out / R.SESSIONS_FILE)
     with Checkpointer(out, keep=1, config=config) as ckpt:
