@@ -11,6 +11,9 @@ The loop reads like prose (rsl_rl): rollout -> GAE -> update -> log -> checkpoin
 * `train(cfg, run_dir)` trains one run; `train_seeds(cfg, seeds, run_dirs)` (`--seeds 0 1 2`)
   trains one independent run per seed in ONE program: their states stacked on a leading [S]
   axis (swaqjax.seeds) and the chunk's scan vmapped over it, each run in its own run dir.
+* `branch_run(src, iteration, dest, cfg)`: a run dir written as run `src` stood at a checkpoint,
+  which a resume continues: a fork under changed settings (`--init-from`, `FORK_MAY_CHANGE`,
+  `check_fork_config`) or a portable copy (`experiments keep --resumable`).
 * Ctrl-C (swaqjax.interrupt): compiling, chunks and saves run in a worker thread, so the main
   thread takes the signal at once: the first stops after the running chunk with a checkpoint,
   a second quits at once. The messages and the end-of-run summary are in swaqjax.console.
@@ -22,9 +25,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shutil
 import sys
 import time
-from functools import partial
+from functools import partial, reduce
 from pathlib import Path
 from typing import Any, NamedTuple, Sequence
 
@@ -43,7 +47,7 @@ from swaqjax.algo import update as U
 from swaqjax.algo.gae import compute_gae, normalize
 from swaqjax.algo.losses import RunningStats
 from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
-from swaqjax.checkpoint import PORTABLE, Checkpointer, write_config
+from swaqjax.checkpoint import PORTABLE, Checkpointer, config_diff, read_config, write_config
 from swaqjax.env import LocomotionEnv
 from swaqjax.env.backend import (overflow_flags, raise_on_overflow, resolve_impl,
                                  with_resolved_impl)
@@ -413,6 +417,32 @@ def restored_params(view: TrainState | dict) -> dict:
     return view["params"] if isinstance(view, dict) else view.params
 
 
+def branch_run(src: Path, iteration: int, dest: Path, cfg: C.TrainConfig, portable: bool = False) -> Path:
+    """Write run directory `dest` as run `src` stood at its checkpoint `iteration`, under `cfg`
+    (`src`'s own config, or a fork's: `FORK_MAY_CHANGE`): config.json, the metrics rows before
+    `iteration` (`metrics.keep_rows_before`) and that checkpoint, of its own kind or, with
+    `portable`, as a portable one (`experiments keep --resumable`). A fork's new
+    `ppo.learning_rate` replaces the carried (adapted) one. `train(cfg, dest, resume=True)` goes
+    on from there; CheckpointError if the stored state does not fit `cfg`'s trainer. Returns `dest`."""
+    src, dest, config = Path(src), Path(dest), C.to_dict(cfg)
+    tr = build_trainer(cfg)
+    with Checkpointer(src, keep=1) as ckpt:
+        kind = PORTABLE if portable else ckpt.kind(iteration)
+        view = jax.device_get(restore_view(tr, ckpt, iteration))
+    if portable and not isinstance(view, dict):
+        view = portable_view(view)
+    if cfg.ppo.learning_rate != C.from_dict(C.TrainConfig, read_config(src)).ppo.learning_rate:
+        lr = np.asarray(cfg.ppo.learning_rate, np.float32)
+        view = {**view, "learning_rate": lr} if isinstance(view, dict) else view.replace(learning_rate=lr)
+    write_config(dest, config)
+    if (src / "metrics.jsonl").is_file():
+        shutil.copy2(src / "metrics.jsonl", dest / "metrics.jsonl")
+    M.keep_rows_before(dest / "metrics.jsonl", iteration)
+    with Checkpointer(dest, keep=1, config=config) as ckpt:
+        ckpt.save(iteration, view, kind=kind)
+    return dest
+
+
 def _restore(tr: Trainer, ckpt: Checkpointer) -> TrainState:
     """The latest checkpoint of `ckpt` as a full train state (mjx.Data rebuilt; a portable
     checkpoint's envs on new episodes of their tiles: `from_portable_view`)."""
@@ -480,6 +510,39 @@ def _train(cfg: C.TrainConfig, seeds: Sequence[int], dirs: Sequence[Path], resum
 RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoints", "env.physics.nconmax",
                      "env.physics.njmax", "ppo.recurrence", "ppo.scan_unroll", "ppo.hoist_input",
                      "ppo.cudnn_max_segments")
+
+
+# what a fork (`--init-from`, `branch_run`) may change besides those: what the task and the learner
+# do from its iteration on, on which no stored array's shape or meaning depends. Not the robot,
+# method, network (the parameters' and carries' shapes), seed (the PRNG key is carried),
+# env.num_envs and ppo.num_steps (what one iteration is: curves would not align), the physics and
+# the terrain (the stored bodies and curriculum tiles are of that grid and model), the observation
+# scales (what the policy's inputs mean)
+FORK_MAY_CHANGE = RESUME_MAY_CHANGE + (
+    "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.edge_margin",
+    "env.terrain.spawn_jitter", "env.noise.level", "env.noise.ang_vel", "env.noise.gravity", "env.noise.joint_pos",
+    "env.noise.joint_vel", "ppo.num_epochs", "ppo.num_minibatches", "ppo.gamma", "ppo.gae_lambda", "ppo.clip_eps",
+    "ppo.value_coef", "ppo.clip_value", "ppo.entropy_coef", "ppo.learning_rate", "ppo.schedule", "ppo.desired_kl",
+    "ppo.lr_min", "ppo.lr_max", "ppo.max_grad_norm", "ppo.lambda_rec", "ppo.vae_beta", "ppo.target_norm_eps",
+    "ppo.matmul_precision")
+
+
+def check_fork_config(source: C.TrainConfig, cfg: C.TrainConfig) -> dict[str, tuple[Any, Any]]:
+    """{dotted setting: (its value in `source`, in the fork `cfg`)} for each one that differs, all
+    in FORK_MAY_CHANGE; ValueError naming every one outside it, with both values."""
+    a, b = C.to_dict(source), C.to_dict(cfg)
+    changed = {p: tuple(reduce(lambda d, k: d[k], p.split("."), d) for d in (a, b))
+               for p in config_diff(a, b, ignore=())}
+    refused = config_diff(a, b, ignore=FORK_MAY_CHANGE)
+    if refused:
+        lines = "\n".join(f"  {p}: {changed[p][0]!r} in the source run, {changed[p][1]!r} asked" for p in refused)
+        raise ValueError(f"--init-from: {', '.join(refused)} cannot change in a fork: the carried state (network "
+                         "shapes, PRNG key, what an iteration is, the physics and terrain it stands on, what the "
+                         f"observations mean) depends on it:\n{lines}\na fork may change env.rewards.*, "
+                         "env.commands.*, env.randomization.*, the env.noise levels, env.tilt_termination, "
+                         "env.edge_margin, env.terrain.spawn_jitter, ppo.* but ppo.num_steps, and what --resume may "
+                         "change (iterations, chunk, ...; docs/TRAINING.md, 'Forking a run')")
+    return changed
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -903,6 +903,96 @@ def test_resume_of_a_finished_run_says_how_to_extend_it(run_a, tmp_path, capsys,
     assert err.startswith("error: --iterations 2 is below the latest checkpoint") and "Traceback" not in err
 
 
+# ----------------------------------------------------------------------------------- a fork (--init-from)
+
+
+def test_a_fork_carries_the_source_checkpoint_and_rows_under_the_new_settings(run_a, tmp_path):
+    """`branch_run` (no training): run A at iteration 2 with a new reward weight and learning rate,
+    from its full checkpoint and from a portable copy of it: the checkpoint's params, optimiser,
+    statistics, envs and key as they were (the carried learning rate the new one), run A's rows
+    before 2, the new config."""
+    cfg = C.apply_overrides(_RESOLVED, ["env.rewards.feet_height=-800", "ppo.learning_rate=2e-3", "iterations=6"])
+    assert T.check_fork_config(_RESOLVED, cfg) == {
+        "env.rewards.feet_height": (-200.0, -800.0), "iterations": (4, 6), "ppo.learning_rate": (1e-3, 2e-3)}
+    fork = T.branch_run(run_a.dir, 2, tmp_path / "fork", cfg)
+    assert C.from_dict(C.TrainConfig, json.loads((fork / "config.json").read_text())) == cfg
+    assert read_metrics(fork / "metrics.jsonl") == run_a.rows[:2]
+    view = T.checkpoint_view(run_a.ts)
+    got, want = _restore(fork, view, 2), _restore(run_a.dir, view, 2)
+    assert float(got.learning_rate) == np.float32(2e-3)
+    _assert_bitwise(got.replace(learning_rate=want.learning_rate), want)
+    # from a portable checkpoint (experiments keep --resumable): a portable fork of the same state
+    portable = T.branch_run(run_a.dir, 2, tmp_path / "portable", _RESOLVED, portable=True)
+    fork = T.branch_run(portable, 2, tmp_path / "fork_of_portable", cfg)
+    with Checkpointer(fork, keep=1) as ck:
+        assert ck.all_iterations() == [2] and ck.kind() == "portable"
+        got = T.restore_view(T.build_trainer(cfg), ck)
+    _assert_bitwise(got["params"], want.params)
+    _assert_bitwise((got["level"], got["col"]), (want.env_state.info.level, want.env_state.info.col))
+    assert float(got["learning_rate"]) == np.float32(2e-3)
+
+
+def test_a_fork_trains_on_from_its_iteration_and_resumes(run_a, tmp_path, capsys, monkeypatch):
+    """The CLI fork of run A at 2 with another learning rate (run A's program: a cache hit) rolls
+    out iteration 2 from run A's state, updates with the new rate, and is a run --resume goes on with.
+    (The end-of-run plots are left out: 3 s a call.)"""
+    from swaqjax import train_cli
+    from swaqjax.experiments import runs as R
+
+    monkeypatch.setattr(train_cli, "_summary", lambda *a: None)
+
+    fork = tmp_path / "fork"
+    argv = ["--run", str(fork), "--init-from", f"{run_a.dir}@2", "--set", "ppo.learning_rate=2e-3"]
+    assert T.main(argv) == 0
+    out = capsys.readouterr().out
+    assert f"forked {fork} from {run_a.dir} at iteration 2: ppo.learning_rate 0.001 -> 0.002" in out
+    assert f"resumed {fork} at iteration 2" in out
+    rows = read_metrics(fork / "metrics.jsonl")
+    assert [r["iteration"] for r in rows] == [0, 1, 2, 3] and rows[:2] == run_a.rows[:2]
+    rollout_keys = [k for k in rows[2] if k.startswith(("episode/", "reward/", "terrain/", "value/"))]
+    assert {k: rows[2][k] for k in rollout_keys} == {k: run_a.rows[2][k] for k in rollout_keys}
+    assert rows[2]["ppo/learning_rate"] == np.float32(2e-3) and _untimed(rows[3]) != _untimed(run_a.rows[3])
+    [record] = R.read_sessions(fork / R.SESSIONS_FILE)
+    assert {k: record[k] for k in ("event", "source", "iteration", "changed")} == {
+        "event": "fork", "source": str(run_a.dir), "iteration": 2, "changed": {"ppo.learning_rate": [1e-3, 2e-3]}}
+    assert record["command"].startswith("python -m swaqjax.train --run ")
+    assert T.main(argv) == 2  # the same command again: it is started
+    assert f"{fork} is a fork of {run_a.dir} at iteration 2 already started: continue it with --resume --run {fork}" \
+        in capsys.readouterr().err
+    assert T.main(["--resume", "--run", str(fork), "--iterations", "6"]) == 0
+    assert [r["iteration"] for r in read_metrics(fork / "metrics.jsonl")] == list(range(6))
+    assert R.checkpoint_iterations(fork) == [2, 4, 6]
+
+
+def test_fork_refusals_name_what_is_wrong(run_a, tmp_path, capsys):
+    bare = tmp_path / "bare"
+    shutil.copytree(run_a.dir, bare, ignore=shutil.ignore_patterns("checkpoints"))
+    new = tmp_path / "new"
+    cases = [
+        (["--set", "network.lstm_size=32"], "network.lstm_size cannot change in a fork"),
+        (["--num-envs", "8", "--robot", "g1"], "env.num_envs, robot cannot change in a fork"),
+        (["--set", "ppo.num_steps=8", "env.terrain.num_levels=5"], "env.terrain.num_levels: 4 in the source run, 5 asked"),
+        (["--resume"], "--init-from starts a new run (a fork) and --resume continues one"),
+        (["--preset", "smoke"], "--preset cannot be combined with --init-from"),
+        (["--seeds", "0", "1"], "--init-from forks one run, not --seeds"),
+    ]
+    for extra, expected in cases:
+        assert T.main(["--run", str(new), "--init-from", f"{run_a.dir}@2", *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and expected in err and "Traceback" not in err, (extra, err)
+    for src, expected in [(f"{run_a.dir}@3", f"{run_a.dir} has no checkpoint of iteration 3; its checkpoints: 2, 4"),
+                          (f"{run_a.dir}@x", "ITER after '@' is a checkpoint's iteration"),
+                          (str(tmp_path / "gone"), f"run directory {tmp_path / 'gone'} does not exist"),
+                          (str(bare), f"{bare} has no checkpoint to fork from yet"),
+                          (str(run_a.dir), "the fork starts at iteration 4 and iterations = 4: pass --iterations N")]:
+        assert T.main(["--run", str(new), "--init-from", src]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and expected in err, (src, err)
+    assert not new.exists()
+    assert T.main(["--run", str(bare), "--init-from", f"{run_a.dir}@2"]) == 2
+    assert f"{bare} exists already: name the fork with another --run" in capsys.readouterr().err
+
+
 # ----------------------------------------------------------------------------------- Ctrl-C, for real
 # A training subprocess of run A's config (so its program comes from this module's compilation
 # cache), interrupted with SIGINT as a terminal's Ctrl-C would.

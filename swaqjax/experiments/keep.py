@@ -103,26 +103,14 @@ def portable_copy(run_dir: Path, iteration: int, dest: Path) -> Path:
     """Write `dest/<run name>/`: the run's config.json, metrics.jsonl (rows before `iteration`),
     sessions.jsonl (if any) and checkpoint `iteration` as a portable one (swaqjax.train.
     portable_view; the run's config builds the trainer that reads it, on this machine's CPU or
-    GPU); returns that folder."""
-    import jax
-
-    from swaqjax.checkpoint import PORTABLE, Checkpointer, read_config, write_config
+    GPU: swaqjax.train.branch_run); returns that folder."""
     from swaqjax.eval import load_run
-    from swaqjax.train import build_trainer, portable_view, restore_view
+    from swaqjax.train import branch_run
 
     run_dir, out = Path(run_dir), Path(dest) / Path(run_dir).name
-    config = read_config(run_dir)
-    tr = build_trainer(load_run(run_dir))
-    with Checkpointer(run_dir, keep=1) as ckpt:
-        view = restore_view(tr, ckpt, iteration)
-    view = jax.device_get(view if isinstance(view, dict) else portable_view(view))
-    write_config(out, config)
-    shutil.copy2(run_dir / R.METRICS_FILE, out / R.METRICS_FILE)
-    M.keep_rows_before(out / R.METRICS_FILE, iteration)
+    branch_run(run_dir, iteration, out, load_run(run_dir), portable=True)
     if (run_dir / R.SESSIONS_FILE).is_file():
         shutil.copy2(run_dir / R.SESSIONS_FILE, out / R.SESSIONS_FILE)
-    with Checkpointer(out, keep=1, config=config) as ckpt:
-        ckpt.save(iteration, view, kind=PORTABLE)
     return out
 
 
