@@ -294,6 +294,8 @@ def _check_ppo(o: PPOConfig, num_envs: int) -> None:
     _require(o.learning_rate > 0, "ppo.learning_rate", "> 0", o.learning_rate)
     _require(o.schedule in ("adaptive", "fixed"), "ppo.schedule", "'adaptive' or 'fixed'", o.schedule)
     _require(o.max_grad_norm > 0, "ppo.max_grad_norm", "> 0", o.max_grad_norm)
+    _require(o.entropy_coef >= 0, "ppo.entropy_coef", ">= 0", o.entropy_coef)
+    _require(o.max_action_std >= 0, "ppo.max_action_std", ">= 0 (0: no bound)", o.max_action_std)
     _require(o.lambda_rec >= 0, "ppo.lambda_rec", ">= 0", o.lambda_rec)
     _require(o.vae_beta >= 0, "ppo.vae_beta", ">= 0", o.vae_beta)
     _require(o.recurrence in RECURRENCES, "ppo.recurrence", " or ".join(map(repr, RECURRENCES)), o.recurrence)

@@ -162,7 +162,8 @@ def action_std_warning(rows: Sequence[dict], initial_std: float, entropy_coef: f
             f"{std / initial_std:.1f} x its initial {initial_std:.2f}: the policy gradient no longer holds it "
             f"against the entropy bonus (ppo.entropy_coef={entropy_coef:g}), so more and more of each action is "
             "noise. The reward carries little signal: read reward/* and ppo/zero_reward_frac, and see "
-            "docs/TRAINING.md, 'When most rewards are clipped' (a smaller ppo.entropy_coef is one of its knobs).")
+            "docs/TRAINING.md, 'When most rewards are clipped' (a smaller ppo.entropy_coef and a bound, "
+            "ppo.max_action_std, are two of its knobs).")
 
 
 # the share of failed physics env-steps (`physics/failed`) in a chunk above which training warns once

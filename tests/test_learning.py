@@ -198,6 +198,42 @@ def test_entropy_bonus_raises_the_entropy(lab, log_std):
     assert entropy(_log_std(new)) > entropy(_log_std(params))
 
 
+def test_max_action_std_caps_the_entropy_climb_and_leaves_lower_joints_to_the_gradient(lab):
+    """The G1's ankles (docs/RESULTS.md, sixteenth session): where the torque limits saturate a
+    joint's noise, only the entropy bonus acts on its log-std, which then climbs without end.
+    `ppo.max_action_std` projects each log-std onto <= log(cap) after every step: with only the
+    entropy bonus acting (as in test 3), joints that start at the cap stay exactly there, while a
+    joint below it still rises as it does without the cap."""
+    import dataclasses
+
+    cap = 1.5
+    start = np.full(lab.num_actions, math.log(cap))
+    start[0] = -0.5
+    actor = lab.params["actor"]["params"]
+    params = {**lab.params, "actor": {**lab.params["actor"], "params": {**actor, "log_std": jnp.asarray(start)}}}
+    r = _rollout(lab, params, seed=30)
+    done = jnp.ones((T_STEPS, N_ENVS), bool)
+    traj = _traj(r, reward=r.value, terminated=done)
+    capped_tr = lab.tr._replace(cfg=dataclasses.replace(CFG, ppo=dataclasses.replace(CFG.ppo, max_action_std=cap)))
+    learn = jax.jit(lambda ts, key: T.learn(capped_tr, ts, traj, jnp.zeros(N_ENVS), key)[0].params)
+    capped = _log_std(learn(lab.train_state(params), jax.random.key(31)))
+    free = _log_std(lab.learn(lab.train_state(params), traj, jnp.zeros(N_ENVS), jax.random.key(31)))
+    assert np.all(free[1:] > math.log(cap) + 0.5 * LR), free  # without the cap the entropy raises them
+    np.testing.assert_allclose(capped[1:], math.log(cap), rtol=0, atol=1e-6)
+    assert capped[0] > -0.5 + 0.5 * LR
+    np.testing.assert_allclose(capped[0], free[0], rtol=0, atol=1e-6)
+
+
+def test_cap_action_std_is_off_at_zero_and_projects_only_the_actor_log_std():
+    params = {"actor": {"params": {"log_std": jnp.asarray([-1.0, 0.0, 2.0]), "mean": {"bias": jnp.full(3, 9.0)}}},
+              "critic": {"params": {"log_std": jnp.asarray([5.0])}}}
+    assert U.cap_action_std(params, 0.0) is params
+    out = U.cap_action_std(params, 1.0)
+    np.testing.assert_array_equal(np.asarray(out["actor"]["params"]["log_std"]), [-1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(np.asarray(out["actor"]["params"]["mean"]["bias"]), np.full(3, 9.0))
+    np.testing.assert_array_equal(np.asarray(out["critic"]["params"]["log_std"]), [5.0])
+
+
 # ====================================================================================== 4. GAE flags
 # gamma 0.9, lambda 0.5 (gamma * lambda = 0.45), every reward 1, T = 4, two envs with values
 # V = (0.5, 1, 1.5, 2) and V(s_T) = 3. Env 1 never ends an episode:

@@ -129,9 +129,21 @@ def _minibatch(carry: UpdateCarry, mb: Batch, key: jax.Array, policy: Policy, op
         carry.params, policy, mb, old_log_std, recon_index, recon_weight, cfg, key)
     lr = adapt_learning_rate(carry.learning_rate, parts["ppo/kl"], cfg)
     updates, opt_state = optimizer.update(grads, carry.opt_state, carry.params)
-    params = jax.tree.map(lambda p, u: p - lr * u, carry.params, updates)
+    params = cap_action_std(jax.tree.map(lambda p, u: p - lr * u, carry.params, updates), cfg.max_action_std)
     parts = dict(parts, **{"ppo/learning_rate": lr, "ppo/grad_norm": optax.global_norm(grads)})
     return UpdateCarry(params, opt_state, lr, carry.rng), (parts, recon_err)
+
+
+def cap_action_std(params: dict, max_std: float) -> dict:
+    """`params` with the actor's log_std [A] projected onto <= log(max_std) (`ppo.max_action_std`);
+    unchanged for max_std = 0. A projection after the step, not a clamp in the forward pass: a
+    clamped joint would get no gradient at all, while a projected one is lowered by the policy
+    gradient as soon as that outweighs the entropy bonus."""
+    if max_std <= 0:
+        return params
+    actor = params["actor"]["params"]
+    capped = jnp.minimum(actor["log_std"], jnp.log(max_std))
+    return {**params, "actor": {**params["actor"], "params": {**actor, "log_std": capped}}}
 
 
 def _select_envs(batch: Batch, idx: jax.Array) -> Batch:
