@@ -5,6 +5,9 @@
 # TRAIN_ARGS: extra train arguments (a CPU dry run: SETUP=0 TRAIN_ARGS="--preset smoke --iterations 2" CHUNK=1).
 # RUNS: NAME:SETTINGS entries, SETTINGS comma-separated --set items (empty: the defaults); a run dir
 # left on the warm machine is resumed. COMMON_SET: --set items of every run (space-separated).
+# NAME=SRC@ITER:SETTINGS forks run SRC at its checkpoint ITER (train --init-from), SRC restored first
+# from results/ROBOT/SRC (experiments keep --resumable) on a fresh machine:
+#   RUNS="g1_cap_f1430=g1_swaq_s0@1430:ppo.max_action_std=1.0 g1_s0:" (g1_s0: a plain run beside it)
 # What comes back under $OUT: NAME.train.log, and results.tar.partNN (<= 15 MB each): every run's config.json,
 # metrics.jsonl, plots, log and LATEST checkpoint (restore here: cat DIR/results.tar.part* | tar x -C runs;
 # a later call carries runs/NAME back and resumes it). NAME.config.json and NAME.metrics.jsonl, copied as
@@ -20,9 +23,17 @@ export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
 quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
 names=(); pids=()
 for e in "${entries[@]}"; do
-  name=${e%%:*}; sets=${e#*:}; names+=("$name")
-  resume=""; [ -d "runs/$name/checkpoints" ] && resume="--resume"
-  ( python3 -m swaqjax.train --robot "$ROBOT" --run "$name" $resume --time-limit-min "${TRAIN_MIN:-7}" ${TRAIN_ARGS:-} \
+  name=${e%%:*}; sets=${e#*:}; src=""
+  if [[ $name == *=* ]]; then src=${name#*=}; name=${name%%=*}; fi
+  names+=("$name")
+  start=""; [ -d "runs/$name/checkpoints" ] && start="--resume"
+  if [ -z "$start" ] && [ -n "$src" ]; then
+    if [ ! -d "runs/${src%@*}/checkpoints" ] && [ -f "results/$ROBOT/${src%@*}/resume.tar.xz" ]; then
+      python3 -m swaqjax.experiments restore --kept "results/$ROBOT/${src%@*}" --runs-dir runs 2>&1 | quiet
+    fi
+    start="--init-from runs/$src"
+  fi
+  ( python3 -m swaqjax.train --robot "$ROBOT" --run "$name" $start --time-limit-min "${TRAIN_MIN:-7}" ${TRAIN_ARGS:-} \
       --set chunk=${CHUNK:-10} checkpoint_every=50 ${COMMON_SET:-} ${sets//,/ } 2>&1 | quiet | tee -a "runs/$name.train.log" > "$OUT/$name.train.log" ) &
   pids+=($!)
 done
