@@ -521,10 +521,7 @@ RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoint
 FORK_MAY_CHANGE = RESUME_MAY_CHANGE + (
     "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.edge_margin",
     "env.terrain.spawn_jitter", "env.noise.level", "env.noise.ang_vel", "env.noise.gravity", "env.noise.joint_pos",
-    "env.noise.joint_vel", "ppo.num_epochs", "ppo.num_minibatches", "ppo.gamma", "ppo.gae_lambda", "ppo.clip_eps",
-    "ppo.value_coef", "ppo.clip_value", "ppo.entropy_coef", "ppo.learning_rate", "ppo.schedule", "ppo.desired_kl",
-    "ppo.lr_min", "ppo.lr_max", "ppo.max_grad_norm", "ppo.lambda_rec", "ppo.vae_beta", "ppo.target_norm_eps",
-    "ppo.matmul_precision")
+    "env.noise.joint_vel") + tuple(f"ppo.{f.name}" for f in dataclasses.fields(C.PPOConfig) if f.name != "num_steps")
 
 
 def check_fork_config(source: C.TrainConfig, cfg: C.TrainConfig) -> dict[str, tuple[Any, Any]]:

@@ -964,6 +964,20 @@ def test_a_fork_trains_on_from_its_iteration_and_resumes(run_a, tmp_path, capsys
     assert R.checkpoint_iterations(fork) == [2, 4, 6]
 
 
+def test_a_fork_may_change_every_ppo_setting_but_num_steps():
+    """A PPO setting added later (e.g. ppo.max_action_std, the std bound a fork of a long run is
+    made to try) is forkable without editing a list; ppo.num_steps, what an iteration is, is not."""
+    src = C.preset("go1", name="smoke")
+    for f in dataclasses.fields(C.PPOConfig):
+        if f.name not in ("num_steps", "num_minibatches", "matmul_precision", "schedule", "recurrence"):
+            value = getattr(src.ppo, f.name)
+            new = (not value) if isinstance(value, bool) else value + 1
+            fork = dataclasses.replace(src, ppo=dataclasses.replace(src.ppo, **{f.name: new}))
+            assert T.check_fork_config(src, fork) == {f"ppo.{f.name}": (value, new)}
+    with pytest.raises(ValueError, match="ppo.num_steps cannot change in a fork"):
+        T.check_fork_config(src, dataclasses.replace(src, ppo=dataclasses.replace(src.ppo, num_steps=12)))
+
+
 def test_fork_refusals_name_what_is_wrong(run_a, tmp_path, capsys):
     bare = tmp_path / "bare"
     shutil.copytree(run_a.dir, bare, ignore=shutil.ignore_patterns("checkpoints"))
