@@ -266,6 +266,47 @@ def test_segmented_rollout_equals_one_scan_and_reports_progress():
     assert [E.segment_length(n) for n in (1000, 25, 97, 60)] == [50, 25, 97, 30]
 
 
+class _NoisyActor(_Actor):
+    """Mean action 0 and std 2 on its one joint."""
+
+    def apply(self, params, carry, obs, first, method=None):
+        assert method == "policy"
+        return carry, SimpleNamespace(mean=jnp.zeros(obs.shape[:2] + (1,)), log_std=jnp.log(jnp.full((1,), 2.0)))
+
+
+class _ActionEnv(_LineEnv):
+    """Moves by |action| m per step and never falls: the distance walked measures the action noise."""
+
+    def step(self, s, action):
+        qpos = s.data.qpos + jnp.array([1.0, 0.0, 0.0]) * jnp.abs(action[0])
+        return _State(_Data(qpos), s.obs, s.info, jnp.bool_(False), jnp.bool_(False), {"tracking/vx_error": 0.0})
+
+
+def test_stochastic_eval_draws_the_training_noise_and_bounds_its_std():
+    """eval --stochastic: the deployed mean (0 here) walks nowhere; actions drawn with the policy's
+    own std 2 walk ~1.6 m per step; with --max-action-std 0.5 exactly a quarter of that (the same
+    normal draws, scaled), and the same seed gives the same draws."""
+    env, actor, method = _ActionEnv(), _NoisyActor(), SimpleNamespace(actor_inputs=("policy",))
+    levels, cols = jnp.zeros(4, jnp.int32), jnp.arange(4, dtype=jnp.int32)
+    keys = jax.random.split(jax.random.key(0), 4)
+
+    def distance(sample):
+        stats = jax.jit(ERoll._make_rollout(env, actor, method, 20, sample))({}, keys, levels, cols, jnp.int32(0))[0]
+        return np.asarray(stats.distance)
+
+    free, bounded = distance(E.action_sample(True, 0.0)), distance(E.action_sample(True, 0.5))
+    np.testing.assert_array_equal(distance(None), 0.0)
+    assert np.all((free > 20 * 1.0) & (free < 20 * 2.3)), free  # E|2 N(0, 1)| = 1.6 per step
+    assert len(np.unique(free)) == 4  # each env its own draws
+    np.testing.assert_allclose(bounded, free / 4, rtol=1e-5)
+    np.testing.assert_array_equal(distance(math.inf), free)
+    assert E.action_sample(False, 0.0) is None
+    with pytest.raises(ValueError, match="bounds the noise of --stochastic"):
+        E.action_sample(False, 1.0)
+    with pytest.raises(ValueError, match=">= 0"):
+        E.action_sample(True, -1.0)
+
+
 def test_policy_folder_evaluates_like_its_run(run_dir, report, tmp_path, capsys):
     """eval --policy: the exported folder (config.json + params.npz, no checkpoint) gives the
     run's own evaluation, number for number."""

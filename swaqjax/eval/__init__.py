@@ -75,6 +75,7 @@ _EXPORTS = {
     "format_report": "report",
     "json_safe": "report",
     "training_summary": "report",
+    "action_sample": "pipeline",
     "clear_cache": "pipeline",
     "evaluate": "pipeline",
     "main": "__main__",

@@ -59,6 +59,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--out", help="output directory for eval.json / eval_success.png (default: the run dir; "
                                  "runs/<policy folder name>_eval with --policy)")
+    p.add_argument("--stochastic", action="store_true",
+                   help="draw the actions as in training (mean + std * N(0, 1): what the curriculum promotes and "
+                        "demotes on) instead of the deployed mean")
+    p.add_argument("--max-action-std", type=float, default=0.0,
+                   help="with --stochastic: bound each joint's std of the draw (as ppo.max_action_std trains it)")
     p.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="change the run's env for this evaluation, e.g. env.physics.solver_iterations=2 "
                         "(env.physics / terrain / randomization / noise fields only)")
@@ -73,7 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.run, checkpoint=args.checkpoint, levels=args.levels, episodes_per_tile=args.episodes_per_tile,
             command=args.command, max_seconds=args.max_seconds, randomization=not args.no_randomization,
             seed=args.seed, video=args.video, video_tile=args.video_tile, plots=not args.no_plots,
-            out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr), policy=args.policy)
+            out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr), policy=args.policy,
+            stochastic=args.stochastic, max_action_std=args.max_action_std)
     except (FileNotFoundError, CheckpointError, ValueError, CapacityOverflow) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any, Callable, NamedTuple, Sequence
@@ -50,7 +51,7 @@ _CACHE: dict[tuple, _Prepared] = {}
 
 
 def _prepare(cfg: C.TrainConfig, command: float, max_seconds: float, randomization: bool,
-             num_envs: int) -> _Prepared:
+             num_envs: int, sample: float | None = None) -> _Prepared:
     """Trainer, eval env (for at most `num_envs` envs: MJX-Warp sizes its contact array by them)
     and the jitted rollout; the last one is kept, so evaluating several checkpoints of one run
     (or the same one twice) in one process compiles once."""
@@ -58,17 +59,30 @@ def _prepare(cfg: C.TrainConfig, command: float, max_seconds: float, randomizati
 
     device = jax.local_devices()[0]
     key = (json.dumps(C.to_dict(cfg), sort_keys=True), float(command), float(max_seconds), bool(randomization),
-           str(device), int(num_envs))
+           str(device), int(num_envs), sample)
     if key in _CACHE:
         return _CACHE[key]
     tr = build_trainer(cfg, devices=[device])
     env_cfg = dataclasses.replace(eval_env_config(cfg.env, command, max_seconds, randomization), num_envs=num_envs)
     env = LocomotionEnv(tr.env.robot, env_cfg, grid=tr.env.grid)
     steps = max(int(round(max_seconds / env.dt)), 1)
-    run = _Segmented(env, tr.policy.actor, tr.policy.method, steps)
+    run = _Segmented(env, tr.policy.actor, tr.policy.method, steps, sample=sample)
     _CACHE.clear()
     _CACHE[key] = _Prepared(tr, env, run)
     return _CACHE[key]
+
+
+def action_sample(stochastic: bool, max_action_std: float) -> float | None:
+    """The rollout's `sample`: None (the mean action), or the bound on each joint's std of the
+    drawn actions (math.inf: none). ValueError for a negative bound, or a bound without `stochastic`."""
+    if max_action_std < 0:
+        raise ValueError(f"--max-action-std must be >= 0 (0: the policy's own std), got {max_action_std:g}")
+    if not stochastic:
+        if max_action_std:
+            raise ValueError("--max-action-std bounds the noise of --stochastic: pass both, or neither for the "
+                             "deployed mean action")
+        return None
+    return float(max_action_std) if max_action_std > 0 else math.inf
 
 
 def clear_cache() -> None:
@@ -167,6 +181,8 @@ def evaluate(
     overrides: Sequence[str] = (),
     log: Callable[[str], Any] = lambda s: None,
     policy: Path | str | None = None,
+    stochastic: bool = False,
+    max_action_std: float = 0.0,
 ) -> dict:
     """Evaluate checkpoint `checkpoint` (latest if None) of `run_dir`; return the eval.json dict.
     (Long for its signature and this docstring; the body is the named steps, in order.)
@@ -182,17 +198,21 @@ def evaluate(
     `overrides`: "env.physics.solver_iterations=2"-style changes to the run's env (physics,
     terrain, randomisation, noise only; see `with_eval_overrides`), e.g. to test a policy under
     other solver settings or friction ranges.
+    `stochastic`: actions drawn as in training (mean + std * N(0, 1), what the curriculum
+    promotes and demotes on) instead of the deployed mean; `max_action_std` (> 0) bounds each
+    joint's std of that draw, as `ppo.max_action_std` would have in training.
     Raises FileNotFoundError (no run dir), CheckpointError (no config / no checkpoint / no such
     iteration / corrupt checkpoint), ValueError (bad levels, episodes, video tile).
     """
     t_start = time.perf_counter()
     _check_arguments(run_dir, policy, checkpoint, episodes_per_tile, max_seconds)
+    sample = action_sample(stochastic, max_action_std)
     src = _open_source(run_dir, policy, checkpoint, out_dir, overrides)
     num_levels = src.cfg.env.terrain.num_levels
     level_list = resolve_levels(levels, num_levels)
     vtile = parse_video_tile(video_tile, level_list, num_levels) if video is not None else None
 
-    prep = _prepare(src.cfg, command, max_seconds, randomization, max_envs(level_list, episodes_per_tile))
+    prep = _prepare(src.cfg, command, max_seconds, randomization, max_envs(level_list, episodes_per_tile), sample)
     tr, env = prep.tr, prep.env
     t_built = time.perf_counter()
     actor_vars, n_removed = _deployed_actor(tr, src)
@@ -204,7 +224,7 @@ def evaluate(
     log(f"evaluating {src.label} checkpoint {src.iteration}: {len(layout.present)} terrain types x levels "
         f"{level_list} x {episodes_per_tile} episode(s) = {len(layout.rows)} envs, {steps} steps "
         f"({steps * env.dt:g} s), command v_x = {command:g} m/s, randomization {'on' if randomization else 'off'}, "
-        f"physics MJX-{env.impl}")
+        f"physics MJX-{env.impl}, {R.actions_text(sample)}")
     stats, frames, alive = _roll_out(prep, actor_vars, layout, seed, num_levels, f"evaluating {src.label}", log)
     t_rolled = time.perf_counter()
 
@@ -215,9 +235,9 @@ def evaluate(
         src.cfg, str(src.run_dir) if src.shipped is None else src.shipped[2]["source"].get("run"),
         None if src.shipped is None else str(src.label), src.iteration,
         R.settings(src.cfg, env, level_list, episodes_per_tile, command, max_seconds, randomization, seed,
-                   len(layout.rows), overrides),
+                   len(layout.rows), overrides, sample),
         R.deployed_policy(type(tr.policy.actor).__name__, param_count(actor_vars), n_removed,
-                          len(_training_only(actor_vars)), complexity),
+                          len(_training_only(actor_vars)), complexity, deterministic=sample is None),
         results, summary, _training(src), complexity)
     if vtile is not None:
         report["video"] = render_episode(env, frames, alive, Path(video), vtile, log)

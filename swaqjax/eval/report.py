@@ -119,10 +119,22 @@ def training_summary(metrics_path: Path) -> dict[str, Any] | None:
     }
 
 
+def actions_text(sample: float | None) -> str:
+    """How the eval chose its actions (`sample`: rollout's), for the log line."""
+    if sample is None:
+        return "mean actions"
+    bound = "the policy's own std" if math.isinf(sample) else f"std bounded by {sample:g}"
+    return f"actions sampled as in training ({bound})"
+
+
 def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_tile: int, command: float,
-             max_seconds: float, randomization: bool, seed: int, num_envs: int, overrides: Sequence[str]) -> dict:
-    """eval.json's "settings": what was evaluated, and how (`env` the eval LocomotionEnv)."""
+             max_seconds: float, randomization: bool, seed: int, num_envs: int, overrides: Sequence[str],
+             sample: float | None = None) -> dict:
+    """eval.json's "settings": what was evaluated, and how (`env` the eval LocomotionEnv;
+    `sample` the rollout's: "actions" is "mean", or "sampled" with the std bound, null for none)."""
     return {
+        "actions": "mean" if sample is None else "sampled",
+        "max_action_std": None if sample is None or math.isinf(sample) else float(sample),
         "levels": level_list,
         "episodes_per_tile": int(episodes_per_tile),
         "command": [float(command), 0.0, 0.0],
@@ -141,12 +153,13 @@ def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_t
     }
 
 
-def deployed_policy(actor_name: str, params: int, removed: int, leaked: int, complexity: dict) -> dict:
+def deployed_policy(actor_name: str, params: int, removed: int, leaked: int, complexity: dict,
+                    deterministic: bool = True) -> dict:
     """eval.json's "deployed_policy": what ran (`params` counted in the evaluated variables)."""
     return {
         "actor": actor_name,
         "method": "policy",
-        "deterministic": True,
+        "deterministic": bool(deterministic),
         "params": params,
         "decoder_params_removed": removed,
         "decoder_leaves_in_evaluated_params": leaked,
@@ -214,6 +227,9 @@ def format_report(report: dict) -> str:
     ]
     if s.get("overrides"):
         lines.append("env changed for this evaluation: " + " ".join(s["overrides"]))
+    if s.get("actions") == "sampled":
+        bound = s.get("max_action_std")
+        lines.append(actions_text(math.inf if bound is None else bound) + ", not the deployed mean")
     lines += ["", head, "-" * len(head)]
 
     def num(x, width, f):

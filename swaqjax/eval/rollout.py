@@ -1,6 +1,8 @@
 """The eval rollout: the DEPLOYED policy (`actor.apply(..., method="policy")`, mean actions) on
 N envs in parallel, each env's FIRST episode reduced to `_Stats` as it runs (success, fall,
 steps, |v_x - command| sum, largest distance from spawn), plus the qpos of one env for a video.
+With `sample` (eval --stochastic) the actions are drawn as in training instead, mean + std * N(0, 1)
+with each joint's std bounded by `sample` (math.inf: the policy's own): what the curriculum sees.
 
 `_make_rollout` is the whole rollout as one function to jit; `_Segmented` runs the same steps
 in jitted segments of `segment_length` steps with a progress line between them (what
@@ -34,10 +36,20 @@ class _Stats(NamedTuple):
     distance: jax.Array  # [N] max xy distance from the spawn point
 
 
-def _rollout_parts(env: LocomotionEnv, actor: Any, method: Any) -> tuple[Callable, Callable]:
+def _action(out: Any, key: jax.Array, sample: float | None) -> jax.Array:
+    """[N, A] the action of the actor's output `out` (mean [1, N, A], log_std [A]): its mean, or with
+    `sample` a draw mean + min(std, sample) * N(0, 1) (training's distribution, std bounded)."""
+    mean = out.mean[0]
+    if sample is None:
+        return mean
+    return mean + jnp.minimum(jnp.exp(out.log_std), sample) * jax.random.normal(key, mean.shape)
+
+
+def _rollout_parts(env: LocomotionEnv, actor: Any, method: Any, sample: float | None = None) -> tuple[Callable, Callable]:
     """`start(keys [N], levels [N], cols [N]) -> carry` and `advance(actor_params, carry,
     video_index, num_steps) -> (carry, frames [K, nq], alive [K])`: `_make_rollout` in pieces,
-    so that a long rollout can run in segments (and report progress between them)."""
+    so that a long rollout can run in segments (and report progress between them). The carry
+    holds the key of the action noise (`sample`), drawn from the first env's key."""
     half_tile = env.grid.tile_size / 2
     step_env = jax.vmap(env.step)
 
@@ -47,16 +59,18 @@ def _rollout_parts(env: LocomotionEnv, actor: Any, method: Any) -> tuple[Callabl
         zeros = jnp.zeros((n,), jnp.float32)
         count = jnp.zeros((n,), jnp.int32)
         stats = _Stats(jnp.ones((n,), bool), jnp.zeros((n,), bool), jnp.zeros((n,), bool), count, zeros, count, zeros)
-        return state, actor.initialize_carry(n), jnp.ones((n,), bool), stats, state.info.origin[:, :2]
+        noise_key = jax.random.fold_in(keys[0], 1)
+        return state, actor.initialize_carry(n), jnp.ones((n,), bool), stats, noise_key, state.info.origin[:, :2]
 
     def advance(actor_params, carry, video_index, num_steps):
         origin = carry[-1]
 
         def one_step(carry, _):
-            state, a_carry, first, st = carry
+            state, a_carry, first, st, key = carry
+            key, k_noise = jax.random.split(key)
             obs = actor_obs(method, state.obs)[None]
             a_carry, out = actor.apply(actor_params, a_carry, obs, first[None], method="policy")
-            nxt = step_env(state, out.mean[0])
+            nxt = step_env(state, _action(out, k_noise, sample))
             done = nxt.terminated | nxt.truncated
             # qpos after a step is the physics result unless the env was just reset (done)
             dist = jnp.linalg.norm(nxt.data.qpos[:, :2] - origin, axis=-1)
@@ -73,24 +87,26 @@ def _rollout_parts(env: LocomotionEnv, actor: Any, method: Any) -> tuple[Callabl
                 vx_steps=st.vx_steps + vx_ok.astype(jnp.int32),
                 distance=jnp.where(moving, jnp.maximum(st.distance, dist), st.distance),
             )
-            return (nxt, a_carry, done, new), (nxt.data.qpos[video_index], new.alive[video_index])
+            return (nxt, a_carry, done, new, key), (nxt.data.qpos[video_index], new.alive[video_index])
 
-        inner, (frames, alive) = jax.lax.scan(one_step, carry[:4], None, length=num_steps)
+        inner, (frames, alive) = jax.lax.scan(one_step, carry[:5], None, length=num_steps)
         return (*inner, origin), frames, alive
 
     return start, advance
 
 
-def _make_rollout(env: LocomotionEnv, actor: Any, method: Any, num_steps: int) -> Callable:
+def _make_rollout(env: LocomotionEnv, actor: Any, method: Any, num_steps: int,
+                  sample: float | None = None) -> Callable:
     """`run(actor_params, keys [N], levels [N], cols [N], video_index) -> (stats, frames, alive, overflow)`.
 
-    Deployed path only: `actor.apply(..., method="policy")` with the mean action. `frames`
+    Deployed path only: `actor.apply(..., method="policy")` with the mean action (or, with
+    `sample`, an action drawn as `_action` says). `frames`
     [T+1, nq] is the qpos of env `video_index` at reset and after every step (the state an
     auto-reset leaves on the step its episode ends), `alive` [T+1] whether its first episode
     is still running then; `overflow` [N] MJX-Warp's dropped-contact flags of the last state
     (zeros on MJX-JAX). (`_Segmented` runs the same steps in segments.)
     """
-    start, advance = _rollout_parts(env, actor, method)
+    start, advance = _rollout_parts(env, actor, method, sample)
 
     def run(actor_params, keys, levels, cols, video_index):
         carry = start(keys, levels, cols)
@@ -123,8 +139,9 @@ class _Segmented:
     Returns what `_make_rollout`'s `run` returns (the same numbers: the same steps in order).
     """
 
-    def __init__(self, env: LocomotionEnv, actor: Any, method: Any, num_steps: int, segment: int | None = None):
-        start, advance = _rollout_parts(env, actor, method)
+    def __init__(self, env: LocomotionEnv, actor: Any, method: Any, num_steps: int, segment: int | None = None,
+                 sample: float | None = None):
+        start, advance = _rollout_parts(env, actor, method, sample)
         self.num_steps, self.dt = num_steps, env.dt
         self.segment = segment or segment_length(num_steps)
         if num_steps % self.segment:
