@@ -158,7 +158,12 @@ def action_std_warning(rows: Sequence[dict], initial_std: float, entropy_coef: f
     std = rows[-1].get(M.ACTION_STD)
     if std is None or not math.isfinite(std) or std < STD_WARN_FACTOR * initial_std:
         return None
-    return (f"\nwarning: the policy's action std is {std:.2f} at iteration {rows[-1]['iteration']}, "
+    joints = {k[len(M.ACTION_STD_PREFIX):]: v for k, v in rows[-1].items()
+              if k.startswith(M.ACTION_STD_PREFIX) and v is not None and v >= STD_WARN_FACTOR * initial_std}
+    where = (" (mean over joints; it climbs in " + ", ".join(f"{j} {v:.2f}" for j, v in
+             sorted(joints.items(), key=lambda kv: -kv[1])) + ": where the torque limits saturate a joint's "
+             "noise, more of it costs nothing the gradient sees)") if joints else ""
+    return (f"\nwarning: the policy's action std is {std:.2f} at iteration {rows[-1]['iteration']}{where}, "
             f"{std / initial_std:.1f} x its initial {initial_std:.2f}: the policy gradient no longer holds it "
             f"against the entropy bonus (ppo.entropy_coef={entropy_coef:g}), so more and more of each action is "
             "noise. The reward carries little signal: read reward/* and ppo/zero_reward_frac, and see "

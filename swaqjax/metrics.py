@@ -17,7 +17,9 @@ Metric keys (what the trainer emits; plots use them):
     tracking/vx_error, physics/failed (share of env-steps whose physics step failed),
     reward/<term> (e.g. reward/tracking_lin_vel), loss/total, loss/policy, loss/value, loss/entropy,
     loss/recon, recon/velocity, recon/observation, recon/height_scan, ppo/kl, ppo/learning_rate,
-    ppo/zero_reward_frac, policy/action_std, time/transitions_per_s, time/iteration_s
+    ppo/zero_reward_frac, policy/action_std (the mean over joints), policy/action_std/<joint> (each
+    joint's, e.g. policy/action_std/left_ankle_roll_joint), time/transitions_per_s,
+    time/iteration_s
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ PPO_KL = "ppo/kl"
 PPO_LEARNING_RATE = "ppo/learning_rate"
 ZERO_REWARD_FRAC = "ppo/zero_reward_frac"
 ACTION_STD = "policy/action_std"
+ACTION_STD_PREFIX = "policy/action_std/"  # + a joint name: that joint's action std
 TRANSITIONS_PER_S = "time/transitions_per_s"
 ITERATION_S = "time/iteration_s"
 

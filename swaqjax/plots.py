@@ -53,7 +53,7 @@ LOSS_PANELS = (
     ("Approx. KL", (M.PPO_KL,), True),
     ("Learning rate", (M.PPO_LEARNING_RATE,), True),
     ("Transitions / s", (M.TRANSITIONS_PER_S,), False),
-    ("Action std (mean over joints)", (M.ACTION_STD,), False),
+    ("Action std (mean over joints, and each joint's)", (M.ACTION_STD,), False),
     ("Step rewards clipped to 0", (M.ZERO_REWARD_FRAC,), False),
 )
 
@@ -119,6 +119,22 @@ def _curve(ax, x: np.ndarray, y: np.ndarray, window: int, color=None, label: str
     ax.plot(x, smooth_curve(y, window), color=raw.get_color(), linewidth=1.6, label=label)
 
 
+def _with_parts(ax, it: np.ndarray, series: dict[str, np.ndarray], key: str, prefix: str, smooth: int) -> bool:
+    """Draw the mean `key` in black over its parts `prefix<part>` (each terrain type's level, each
+    joint's std), smoothed, with a legend; False (nothing drawn) where the metrics have no parts."""
+    parts = sorted(k for k in series if k.startswith(prefix))
+    if key not in series or not parts:
+        return False
+    from matplotlib import colormaps
+
+    colors = colormaps["tab20"].colors[: len(parts)] if len(parts) > 10 else [None] * len(parts)
+    for k, c in zip(parts, colors):
+        ax.plot(it, smooth_curve(series[k], smooth), linewidth=1.0, color=c, label=k[len(prefix):].removesuffix("_joint"))
+    _curve(ax, it, series[key], smooth, color="k", label="mean")
+    ax.legend(fontsize=5 if len(parts) > 6 else 6, ncol=2 if len(parts) > 6 else 1)
+    return True
+
+
 def _note(ax, title: str, text: str) -> None:
     ax.set_title(title, fontsize=10)
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=9, color="0.4", wrap=True)
@@ -164,14 +180,9 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
     figures = {}
 
     fig, axes = _figure(1, len(PAPER_PANELS), 4.2, 3.2)
-    by_type = sorted(k for k in series if k.startswith(M.TERRAIN_LEVEL_PREFIX))
     for ax, (key, name, ylabel) in zip(axes, PAPER_PANELS):
-        if key == M.TERRAIN_MEAN_LEVEL and key in series and by_type:  # the mean, and each terrain type's
-            for k in by_type:
-                ax.plot(it, smooth_curve(series[k], smooth), linewidth=1.0, label=k[len(M.TERRAIN_LEVEL_PREFIX):])
-            _curve(ax, it, series[key], smooth, color="k", label="mean")
-            _style(ax, name, ylabel)
-            ax.legend(fontsize=6)
+        if key == M.TERRAIN_MEAN_LEVEL and _with_parts(ax, it, series, key, M.TERRAIN_LEVEL_PREFIX, smooth):
+            _style(ax, name, ylabel)  # the mean, and each terrain type's
         elif key in series:
             _curve(ax, it, series[key], smooth)
             _style(ax, name, ylabel)
@@ -185,6 +196,9 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
         present = [k for k in panel_keys if k in series]
         if not present:
             _note(ax, name, "\n".join(_absent(k, keys) for k in panel_keys))
+            continue
+        if present == [M.ACTION_STD] and _with_parts(ax, it, series, M.ACTION_STD, M.ACTION_STD_PREFIX, smooth):
+            _style(ax, name)  # the mean, and each joint's
             continue
         for k in present:
             y = series[k]

@@ -257,7 +257,9 @@ def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Ar
     metrics["terrain/max_level"] = jnp.max(levels).astype(jnp.float32)
     metrics.update(levels_by_type(levels, end.env_state.info.col, tr.env.grid.col_types))
     metrics["value/mean"] = jnp.mean(traj.value)
-    metrics[M.ACTION_STD] = jnp.mean(jnp.exp(upd.params["actor"]["params"]["log_std"]))
+    std = jnp.exp(upd.params["actor"]["params"]["log_std"])
+    metrics[M.ACTION_STD] = jnp.mean(std)
+    metrics.update({M.ACTION_STD_PREFIX + name: std[j] for j, name in enumerate(tr.env.robot.joint_names)})
     metrics[M.ZERO_REWARD_FRAC] = zero_reward_frac(traj.reward, traj.terminated)
     for g, idx in tr.recon_groups.items():
         if np.isin(idx, tr.recon_index).all():

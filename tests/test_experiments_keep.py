@@ -39,10 +39,11 @@ def test_params_file_round_trips_with_reproducible_bytes(tmp_path):
 
 def test_gz_metrics_round_trip_keep_only_the_listed_keys(tmp_path):
     rows = [{"iteration": i, "terrain/mean_level": 0.1 * i, "episode/return": None if i == 0 else 1.0 / 3,
-             "reward/feet_slide": -0.2, "time/iteration_s": 0.5} for i in range(5)]
+             "reward/feet_slide": -0.2, "time/iteration_s": 0.5, "policy/action_std/knee_joint": 1.5}
+            for i in range(5)]
     cut = K.cut_rows(rows)
     assert all("reward/feet_slide" not in r for r in cut) and cut[0]["episode/return"] is None
-    assert list(cut[1]) == [k for k in K.KEPT_KEYS if k in rows[1]]
+    assert list(cut[1]) == [k for k in K.KEPT_KEYS if k in rows[1]] + ["policy/action_std/knee_joint"]
     a, b = K.write_gz_metrics(tmp_path / "a.gz", cut), K.write_gz_metrics(tmp_path / "b.gz", cut)
     assert a.read_bytes() == b.read_bytes()
     assert R.read_gz_metrics(a) == cut

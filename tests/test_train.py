@@ -49,6 +49,7 @@ from swaqjax.algo.rollout import RolloutCarry, rollout
 from swaqjax.checkpoint import Checkpointer, CheckpointError
 from swaqjax.methods import actor_obs
 from swaqjax.metrics import read_metrics
+from swaqjax.robots import get_robot
 
 OVERRIDES = [
     "env.num_envs=4", "ppo.num_steps=4", "ppo.num_epochs=1", "ppo.num_minibatches=2",
@@ -246,6 +247,9 @@ def test_end_to_end_run_writes_config_metrics_checkpoints(run_a):
         assert by_type and min(by_type) - 1e-6 <= r["terrain/mean_level"] <= max(by_type) + 1e-6
         assert r["loss/recon"] > 0 and r["loss/entropy"] > 0
         assert 0 <= r["ppo/zero_reward_frac"] <= 1 and r["policy/action_std"] > 0
+        per_joint = {k: v for k, v in r.items() if k.startswith("policy/action_std/")}
+        assert set(per_joint) == {"policy/action_std/" + j for j in get_robot(cfg.robot).joint_names}  # one per joint
+        assert np.mean(list(per_joint.values())) == pytest.approx(r["policy/action_std"], rel=1e-5)
     assert len({r["loss/total"] for r in rows}) > 1  # the numbers move between iterations
 
     with Checkpointer(run_a.dir, keep=cfg.keep_checkpoints) as ck:
@@ -774,6 +778,10 @@ def test_action_std_warning_when_the_std_has_doubled_once_per_run_and_named_in_a
     assert L.action_std_warning(rows(1.3), 0.6, 0.01)  # measured against the configured initial std
     assert L.action_std_warning(rows(float("nan")), 1.0, 0.01) is None  # a NaN row is the NaN stop's
     assert L.action_std_warning([{"iteration": 0}], 1.0, 0.01) is None
+    ankles = [dict(r, **{"policy/action_std/left_ankle_roll_joint": 13.0, "policy/action_std/knee_joint": 1.1,
+                         "policy/action_std/right_ankle_roll_joint": 5.0}) for r in rows(2.6)]
+    w = L.action_std_warning(ankles, 1.0, 0.01)  # the joints that climb, named, the steepest first
+    assert "it climbs in left_ankle_roll_joint 13.00, right_ankle_roll_joint 5.00:" in w and "knee" not in w
     # through the loop: each warning once per run, a group's naming its run
     assert math.exp(_CFG.network.init_log_std) == 1.0
     runs = [L.Run(Path("runs/g_s0"), ckpt=None, label="seed 0"), L.Run(Path("runs/g_s1"), ckpt=None, label="seed 1")]

@@ -58,9 +58,16 @@ KEPT_KEYS = O.OUTCOME_KEYS + (
 ) + tuple(M.TERRAIN_LEVEL_PREFIX + t for t in TERRAIN_TYPES)
 
 
-def cut_rows(rows: Iterable[Mapping[str, Any]], keys: tuple[str, ...] = KEPT_KEYS) -> list[dict]:
-    """`rows` with only `keys` (those a row has), in `keys` order."""
-    return [{k: r[k] for k in keys if k in r} for r in rows]
+# and every key of these families (their members depend on the robot: each joint's action std)
+KEPT_PREFIXES = (M.ACTION_STD_PREFIX,)
+
+
+def cut_rows(rows: Iterable[Mapping[str, Any]], keys: tuple[str, ...] = KEPT_KEYS,
+             prefixes: tuple[str, ...] = KEPT_PREFIXES) -> list[dict]:
+    """`rows` with only `keys` (those a row has), in `keys` order, then the keys starting with
+    one of `prefixes` in the row's order."""
+    return [{**{k: r[k] for k in keys if k in r}, **{k: v for k, v in r.items() if k.startswith(prefixes)}}
+            for r in rows]
 
 
 def write_gz_metrics(path: Path, rows: Iterable[Mapping[str, Any]]) -> Path:
