@@ -294,8 +294,9 @@ def test_real_grid_keeps_each_finished_run_compactly(real):
     assert (manifest["checkpoint"], manifest["finished"], manifest["rows"]) == (2, True, 2)
     rows = R.read_gz_metrics(kept / R.KEPT_METRICS_FILE)
     full = read_metrics(real.runs / "go1_mlp_s0" / R.METRICS_FILE)
-    assert rows == [{k: r[k] for k in K.KEPT_KEYS if k in r} for r in full]
-    assert set(rows[0]) == {k for k in K.KEPT_KEYS if k in full[0]} and len(rows[0]) < len(full[0])
+    assert rows == K.cut_rows(full)  # every iteration, the listed keys and each joint's action std
+    assert any(k.startswith("policy/action_std/") for k in rows[0]) and "reward/feet_slide" not in rows[0]
+    assert len(rows[0]) < len(full[0])
     # the kept actor is the checkpoint's deployed actor, and runs the policy as it does
     cfg = load_run(real.runs / "go1_mlp_s0")
     tr = build_trainer(cfg)

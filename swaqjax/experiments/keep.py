@@ -10,12 +10,12 @@ A kept folder `results/<robot>/<run>/` is a policy folder (swaqjax/deploy/bundle
     policy.onnx, policy.json, README.md
                         the same actor as ONNX with its controller contract: `eval --policy`,
                         `sim2sim --policy` and `export --policy` take the kept folder as it is
-    metrics.jsonl.gz    every iteration's row, cut to `KEPT_KEYS` (gzip, fixed header: the same
-                        rows give the same bytes)
+    metrics.jsonl.gz    every iteration's row, cut to `KEPT_KEYS` and the `KEPT_PREFIXES` families
+                        (gzip, fixed header: the same rows give the same bytes)
     sessions.jsonl      the grid's training sessions (card, commit, command), if any
     eval.json           the run's evaluation, if it has one
-    kept.json           {"schema", "run", "checkpoint", "finished", "kept_keys", "actor_params", "source",
-                         "resume"}
+    kept.json           {"schema", "run", "checkpoint", "finished", "kept_keys", "kept_prefixes",
+                         "actor_params", "source", "resume"}
     resume.tar.xz       with `resumable` (`keep --resumable`) only: what `train --resume` needs to go on
                         on another machine -- the run's config.json, its whole metrics.jsonl (every key,
                         the rows before the checkpoint), sessions.jsonl and the latest checkpoint as a
@@ -212,6 +212,7 @@ def keep_run(run_dir: Path, results_root: Path = R.RESULTS_DIR, allow_unfinished
     manifest = {
         "schema": SCHEMA, "run": rec.name, "checkpoint": rec.done, "finished": rec.finished,
         "iterations": rec.iterations, "rows": len(rows), "kept_keys": list(KEPT_KEYS),
+        "kept_prefixes": list(KEPT_PREFIXES),
         "actor_params": int(contract["source"]["params_deploy"]), "source": str(run_dir), "resume": resume,
     }
     (tmp / R.KEPT_MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
