@@ -17,6 +17,11 @@ import dataclasses
 import typing
 from typing import Any
 
+# A field added after runs were saved may carry metadata {ABSENT: value}: the value a saved
+# config that lacks the field reads (the behaviour before the field existed), where the default
+# would silently change a resumed run.
+ABSENT = "absent"
+
 # --------------------------------------------------------------------------------------
 # Terrain
 # --------------------------------------------------------------------------------------
@@ -151,6 +156,14 @@ class CommandConfig:
     ang_vel_yaw: tuple[float, float] = (-1.0, 1.0)  # [rad/s]
     resample_s: float = 10.0
     zero_below: float = 0.2  # [m/s]: xy commands smaller than this are set to 0
+    # legged_gym's heading_command (and Isaac Lab's): each resample also draws a heading
+    # U(-pi, pi), and every step the yaw-rate command steers to it, clip(heading_stiffness *
+    # wrap(heading - yaw), ang_vel_yaw), so a robot walks straight once it faces its heading. A
+    # random yaw rate instead (False) walks circles: a perfect tracker that never falls then
+    # reaches a mean terrain level of 4.2 under the curriculum, against 5.9 with headings
+    # (experiments/curriculum_ceiling.py). Configs saved before it existed read False.
+    heading: bool = dataclasses.field(default=True, metadata={ABSENT: False})
+    heading_stiffness: float = 0.5  # [1/s] yaw rate per rad of heading error
 
 
 @dataclasses.dataclass(frozen=True)
@@ -342,11 +355,14 @@ def to_dict(cfg: Any) -> dict:
 
 
 def from_dict(cls: type, data: dict) -> Any:
-    """Rebuild a config dataclass from `to_dict` output (tuples restored)."""
+    """Rebuild a config dataclass from `to_dict` output (tuples restored). A field `data` lacks
+    takes its default, or its `ABSENT` metadata where it has one (an older config.json)."""
     hints = typing.get_type_hints(cls)
     kwargs = {}
     for f in dataclasses.fields(cls):
         if f.name not in data:
+            if ABSENT in f.metadata:
+                kwargs[f.name] = f.metadata[ABSENT]
             continue
         typ, val = hints[f.name], data[f.name]
         if dataclasses.is_dataclass(typ):

@@ -394,24 +394,47 @@ def train_seeds(cfg: C.TrainConfig, seeds: Sequence[int], run_dirs: Sequence[Pat
     return _train(cfg, seeds, run_dirs, resume, log, progress_stream, time_limit_s, group=True)
 
 
+def _base_yaw(env_state) -> jax.Array:
+    """[...] rad: each env's base heading, from the (cut) data's free-joint quaternion."""
+    q = jnp.moveaxis(env_state.data["qpos"][..., 3:7], -1, 0)
+    return jnp.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+
+
+# `LocoInfo` fields added after full checkpoints were written, and how a restore fills each from
+# the restored env state: the heading an env steers to is the one its robot faces (it walks on
+# straight until its next command resample draws one; unused where env.commands.heading is off)
+LATER_INFO_FIELDS = {"heading": _base_yaw}
+
+
 def restore_view(tr: Trainer, ckpt: Checkpointer, iteration: int | None = None) -> TrainState | dict:
     """Checkpoint `iteration` (latest if None) of `ckpt` as stored: a `checkpoint_view` state (a
     full checkpoint) or a `portable_view` dict (a portable one); `restored_params` reads either.
 
     A full checkpoint written before the env gained a metric (e.g. `physics/failed`) restores
     with the new metric's per-env values at 0: `env_state.metrics` are the last step's outputs,
-    which the next step overwrites before anything reads them. Any other difference is refused."""
+    which the next step overwrites before anything reads them. One written before the env's
+    task state gained a field of `LATER_INFO_FIELDS` restores with it filled as that says. Any
+    other difference is refused."""
     if ckpt.kind(iteration) == PORTABLE:
         return ckpt.restore(jax.eval_shape(lambda: portable_view(init_state(tr, jax.random.key(0)))), iteration)
     target = jax.eval_shape(lambda: checkpoint_view(init_state(tr, jax.random.key(0))))
-    metrics = target.env_state.metrics
+    metrics, info = target.env_state.metrics, target.env_state.info
     stored = ckpt.stored_keys(("env_state", "metrics"), iteration)
     if stored is not None and stored <= set(metrics):  # restore what it has (a key it lacks is refused)
         target = target.replace(env_state=target.env_state.replace(metrics={k: metrics[k] for k in stored}))
+    fields = {f.name for f in dataclasses.fields(info)}
+    stored_info = ckpt.stored_keys(("env_state", "info"), iteration)
+    later = fields - stored_info if stored_info is not None and stored_info <= fields else set()
+    if later and later <= set(LATER_INFO_FIELDS):
+        target = target.replace(env_state=target.env_state.replace(info={k: getattr(info, k) for k in stored_info}))
     view = ckpt.restore(_with_shardings(target, shardings(tr, target)), iteration)
     kept = view.env_state.metrics
     full = {k: kept[k] if k in kept else jnp.zeros(v.shape, v.dtype) for k, v in metrics.items()}
-    return view.replace(env_state=view.env_state.replace(metrics=full))
+    view = view.replace(env_state=view.env_state.replace(metrics=full))
+    if isinstance(view.env_state.info, dict):
+        filled = {**view.env_state.info, **{k: LATER_INFO_FIELDS[k](view.env_state) for k in later}}
+        view = view.replace(env_state=view.env_state.replace(info=type(info)(**filled)))
+    return view
 
 
 def restored_params(view: TrainState | dict) -> dict:

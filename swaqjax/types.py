@@ -35,6 +35,7 @@ class LocoInfo:
     step: jax.Array  # int32, control steps since the episode began
     command: jax.Array  # [3] (v_x m/s, v_y m/s, yaw rate rad/s) in the base yaw frame
     command_steps_left: jax.Array  # int32, control steps until the next command resample
+    heading: jax.Array  # [] rad, world heading the yaw-rate command steers to (CommandConfig.heading)
     gait_phase: jax.Array  # [] in [0, 1): global gait clock
     level: jax.Array  # int32 terrain level (row of the grid)
     col: jax.Array  # int32 terrain column; its type is terrain.col_types[col]

@@ -7,6 +7,7 @@ one smoothing width either side of it (Phi(1), 1 - Phi(1)).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -14,7 +15,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from swaqjax.config import CommandConfig
+from conftest import load_script
+from swaqjax.config import CommandConfig, preset
 from swaqjax.env import commands as cmd
 
 PHI_1 = 0.5 * (1 + math.erf(1 / math.sqrt(2)))  # standard normal CDF at 1 = 0.8413
@@ -131,3 +133,41 @@ def test_resample_steps():
     assert cmd.resample_steps(CommandConfig(resample_s=10.0), 0.02) == 500
     assert cmd.resample_steps(CommandConfig(resample_s=0.059), 0.02) == 3  # rounded, not floored
     assert cmd.resample_steps(CommandConfig(resample_s=0.001), 0.02) == 1
+
+
+# ====================================================================================== heading
+@pytest.mark.parametrize("heading, yaw, expected", [
+    (0.4, 0.0, 0.2),                          # 0.5 / s per rad of error
+    (3.0, -3.0, 0.5 * (6.0 - 2 * math.pi)),  # the error wraps across +-pi: turn the short way (-0.14)
+    (-3.0, 3.0, 0.5 * (2 * math.pi - 6.0)),
+    (2.5, 0.0, 1.0),                          # clipped to ang_vel_yaw
+    (-2.5, 0.0, -1.0),
+])
+def test_steer_turns_the_yaw_rate_toward_the_heading_the_short_way(heading, yaw, expected):
+    cfg = CommandConfig(heading=True, heading_stiffness=0.5, ang_vel_yaw=(-1.0, 1.0))
+    out = np.asarray(cmd.steer(jnp.array([0.7, -0.2, 0.9]), jnp.float32(heading), jnp.float32(yaw), cfg))
+    np.testing.assert_allclose(out, [0.7, -0.2, expected], atol=1e-6)  # the planar command stays
+
+
+def test_steer_leaves_a_drawn_yaw_rate_without_headings_and_zero_range_means_straight():
+    c = jnp.array([0.7, -0.2, 0.9])
+    np.testing.assert_array_equal(np.asarray(cmd.steer(c, jnp.float32(2.0), jnp.float32(0.0),
+                                                       CommandConfig(heading=False))), np.asarray(c))
+    straight = CommandConfig(heading=True, ang_vel_yaw=(0.0, 0.0))  # eval's fixed command: no turning at all
+    assert float(cmd.steer(c, jnp.float32(2.0), jnp.float32(0.0), straight)[2]) == 0.0
+    h = np.asarray(jax.vmap(cmd.sample_heading)(jax.random.split(jax.random.PRNGKey(0), 4000)))
+    assert h.min() >= -math.pi and h.max() <= math.pi and abs(h.mean()) < 0.1 and h.std() == pytest.approx(
+        2 * math.pi / math.sqrt(12), rel=0.05)
+
+
+def test_a_perfect_tracker_is_promoted_far_more_often_under_headings():
+    """experiments/curriculum_ceiling.py: under random yaw rates a robot that walks its commands
+    exactly walks circles and is demoted in ~44 % of its episodes (mean level 4.2 at best); under
+    headings it walks straight and goes up in ~88 % (5.9, of the 6.0 that promotion at every
+    episode gives)."""
+    ceiling = load_script("curriculum_ceiling")
+    env = preset("g1").env
+    out = {h: ceiling.episode_outcomes(jax.random.PRNGKey(0), dataclasses.replace(
+        env, commands=dataclasses.replace(env.commands, heading=h)), 2000, 1.0) for h in (False, True)}
+    assert 0.45 < out[False]["p_up"] < 0.62 and 0.36 < out[False]["p_down"] < 0.52, out
+    assert out[True]["p_up"] > 0.83 and out[True]["p_down"] < 0.16, out

@@ -689,6 +689,30 @@ def test_gait_clock_advances_one_control_step_and_wraps(sim):
                                atol=1e-5)
 
 
+def test_the_yaw_rate_command_steers_to_the_heading_and_a_resample_draws_a_new_one(sim):
+    """Under env.commands.heading, every step (and every spawn) sets the yaw-rate command to
+    clip(0.5 * wrap(heading - yaw), +-1) of the robot's new yaw; the heading lasts until the
+    command timer draws another one with the planar command."""
+    s = sim.reset_on(30, 0, np.arange(N) % sim.env.grid.num_cols)
+    assert sim.cfg.commands.heading
+
+    def expected(state):
+        yaw = np.asarray(jax.vmap(lambda q: jnp.arctan2(2 * (q[0] * q[3] + q[1] * q[2]),
+                                                        1 - 2 * (q[2] ** 2 + q[3] ** 2)))(state.data.qpos[:, 3:7]))
+        err = np.angle(np.exp(1j * (_np(state.info.heading) - yaw)))
+        return np.clip(0.5 * err, -1.0, 1.0)
+
+    np.testing.assert_allclose(_np(s.info.command[:, 2]), expected(s), atol=1e-5)  # at the spawn
+    timer = np.where(np.arange(N) < HALF, 1, 100)  # the first half resamples at this step
+    s = _set_info(s, command_steps_left=timer, push_steps_left=10**6)
+    out = sim.step(s, sim.zeros())
+    assert not bool(out.done.any())
+    np.testing.assert_allclose(_np(out.info.command[:, 2]), expected(out), atol=1e-5)
+    same = _np(out.info.heading) == _np(s.info.heading)
+    assert not same[:HALF].any() and same[HALF:].all()
+    np.testing.assert_array_equal(_np(out.info.command[HALF:, :2]), _np(s.info.command[HALF:, :2]))
+
+
 def _base_frame_y(qpos: np.ndarray, points: np.ndarray) -> np.ndarray:
     """[N, K] base-frame y of world points [N, K, 3] relative to the base, with MuJoCo's quaternion maths."""
     out = []

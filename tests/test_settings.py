@@ -40,3 +40,14 @@ def test_a_config_survives_its_json_form():
     cfg = C.apply_overrides(C.preset("g1", "dwaq", "smoke"), ["env.randomization.friction=0.6,1.0"])
     back = S.from_dict(S.TrainConfig, json.loads(json.dumps(S.to_dict(cfg))))
     assert back == cfg and back.env.randomization.friction == (0.6, 1.0)
+
+
+def test_a_saved_config_without_a_later_field_reads_its_old_behaviour():
+    """env.commands.heading came after runs were saved: a config.json without it reads False (the
+    random yaw rate those runs trained with), not the new default True, so a resume changes nothing."""
+    data = S.to_dict(C.preset("g1"))
+    assert data["env"]["commands"]["heading"] is True
+    del data["env"]["commands"]["heading"]
+    old = S.from_dict(S.TrainConfig, data)
+    assert old.env.commands.heading is False and old.env.commands.heading_stiffness == 0.5
+    assert S.from_dict(S.TrainConfig, S.to_dict(C.preset("g1"))).env.commands.heading is True

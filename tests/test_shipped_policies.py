@@ -38,6 +38,8 @@ def test_a_shipped_policy_is_what_todays_export_writes(folder):
     for key in today:
         assert contract[key] == today[key], f"{folder.name}: policy.json '{key}' differs from today's; re-export it"
     assert contract["observation"]["size"] == in_dim
+    readme = (folder / bundle.README_FILE).read_text()  # its commands run this folder, not where it was exported
+    assert f"--policy policies/{folder.name} " in readme and "/tmp/" not in readme
 
 
 @pytest.mark.parametrize("folder", SHIPPED, ids=[p.name for p in SHIPPED])

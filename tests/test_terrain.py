@@ -13,8 +13,8 @@ import pytest
 
 from swaqjax.config import TERRAIN_TYPES, TerrainConfig
 from swaqjax.terrain import (
-    add_hfield, column_counts, generate, height_scan, initial_cols, initial_levels, scan_points,
-    spawn_point, terrain_height, to_device, update_levels,
+    add_hfield, column_counts, equilibrium_mean_level, generate, height_scan, initial_cols, initial_levels,
+    scan_points, spawn_point, terrain_height, to_device, update_levels,
 )
 
 CFG = TerrainConfig(num_levels=5, num_cols=9, tile_size=4.0, resolution=0.05, border=1.0,
@@ -285,3 +285,16 @@ def test_seeded():
     stairs, rough = _cols_of(a, STAIRS_UP)[0], _cols_of(a, ROUGH)[0]
     assert not np.array_equal(a.tread[:, stairs], c.tread[:, stairs])
     assert not np.array_equal(_tile(a, 2, rough), _tile(c, 2, rough))
+
+
+def test_equilibrium_mean_level_against_hand_values():
+    """Promoted every episode, 10 levels: sum j (j + 1) / sum (j + 1) = 330 / 55 = 6. Two levels,
+    up 0.5 and down 0.25: pi_1 (0.5 / 2 + 0.25) = pi_0 0.5 gives a mean of pi_1 = 0.5; never up: 0."""
+    assert equilibrium_mean_level(1.0, 0.0, 10) == pytest.approx(6.0)
+    assert equilibrium_mean_level(0.5, 0.25, 2) == pytest.approx(0.5)
+    assert equilibrium_mean_level(0.0, 0.3, 10) == pytest.approx(0.0, abs=1e-9)
+    assert equilibrium_mean_level(0.53, 0.44, 10) < equilibrium_mean_level(0.88, 0.11, 10) < 6.0
+    with pytest.raises(ValueError, match="stationary"):
+        equilibrium_mean_level(0.0, 0.0, 10)
+    with pytest.raises(ValueError, match="p_up"):
+        equilibrium_mean_level(0.8, 0.4, 10)

@@ -20,7 +20,7 @@ controller (swaqjax.sim2sim, or one on a robot) needs nothing of the trainer. Sc
     gait:        period [s], offsets per foot, feet, stance_fraction; the clock
                  phase <- (phase + control_dt / period) mod 1 after each control step, observed
                  as (sin 2 pi phase, cos 2 pi phase); any start phase (training: U(0, 1))
-    commands:    order, units, scale, ranges (training), zero_below
+    commands:    order, units, scale, ranges (training), zero_below, training_yaw_rate (how training drew the yaw rate)
     robot_model: mjcf (repository path), base_body, imu_site, feet_sites, feet_geoms,
                  init_base_height, termination {gravity_z_above, base_height_below}
 
@@ -171,6 +171,10 @@ def build_contract(cfg: TrainConfig, robot: RobotSpec, actor: str, actor_inputs:
             "ranges": {"lin_vel_x": list(c.lin_vel_x), "lin_vel_y": list(c.lin_vel_y),
                        "ang_vel_yaw": list(c.ang_vel_yaw)},
             "zero_below": float(c.zero_below),
+            "training_yaw_rate": ("steered to a heading drawn U(-pi, pi) at each resample: "
+                                  f"clip({c.heading_stiffness:g} * wrap(heading - yaw), ang_vel_yaw); a controller "
+                                  "may send any yaw rate in that range" if c.heading else
+                                  "drawn uniform in ang_vel_yaw at each resample"),
         },
         "robot_model": {
             "mjcf": f"assets/{g.mjcf}",

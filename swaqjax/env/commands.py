@@ -20,6 +20,22 @@ def sample_command(key: jax.Array, cfg: CommandConfig) -> jax.Array:
     return cmd.at[:2].set(jnp.where(small, 0.0, cmd[:2]))
 
 
+def sample_heading(key: jax.Array) -> jax.Array:
+    """[] world heading [rad] U(-pi, pi) for the yaw-rate command to steer to (`steer`)."""
+    return jax.random.uniform(key, (), minval=-jnp.pi, maxval=jnp.pi)
+
+
+def steer(command: jax.Array, heading: jax.Array, yaw: jax.Array, cfg: CommandConfig) -> jax.Array:
+    """[3] `command` with its yaw rate steering the base's `yaw` [rad] to `heading` [rad] where
+    `cfg.heading` (legged_gym's heading_command): clip(heading_stiffness * wrap(heading - yaw),
+    ang_vel_yaw); unchanged otherwise."""
+    if not cfg.heading:
+        return command
+    error = jnp.arctan2(jnp.sin(heading - yaw), jnp.cos(heading - yaw))  # wrapped to (-pi, pi]
+    rate = jnp.clip(cfg.heading_stiffness * error, cfg.ang_vel_yaw[0], cfg.ang_vel_yaw[1])
+    return command.at[2].set(rate)
+
+
 def resample_steps(cfg: CommandConfig, ctrl_dt: float) -> int:
     return max(int(round(cfg.resample_s / ctrl_dt)), 1)
 

@@ -166,14 +166,18 @@ class LocomotionEnv(Env):
             jax.random.uniform(k4, (6,), minval=-SPAWN_VEL_NOISE, maxval=SPAWN_VEL_NOISE))
         return qpos, qvel, origin
 
-    def _new_info(self, key: jax.Array, level: jax.Array, col: jax.Array, origin: jax.Array) -> LocoInfo:
+    def _new_info(self, key: jax.Array, level: jax.Array, col: jax.Array, origin: jax.Array,
+                  yaw: jax.Array) -> LocoInfo:
+        """The task state of a fresh episode whose robot spawned at `origin` facing `yaw` [rad]."""
         k_cmd, k_phase, k_push, k_dom, k_next = jax.random.split(key, 5)
         r = self.cfg.randomization
+        heading = cmd.sample_heading(jax.random.fold_in(k_cmd, 1))
         return LocoInfo(
             rng=k_next,
             step=jnp.zeros((), jnp.int32),
-            command=cmd.sample_command(k_cmd, self.cfg.commands),
+            command=cmd.steer(cmd.sample_command(k_cmd, self.cfg.commands), heading, yaw, self.cfg.commands),
             command_steps_left=jnp.asarray(self._resample_steps, jnp.int32),
+            heading=heading,
             gait_phase=jax.random.uniform(k_phase, ()),
             level=level.astype(jnp.int32),
             col=col.astype(jnp.int32),
@@ -201,7 +205,7 @@ class LocomotionEnv(Env):
         k_spawn, k_info = jax.random.split(rng)
         level, col = jnp.asarray(level, jnp.int32), jnp.asarray(col, jnp.int32)
         qpos, qvel, origin = self._spawn(k_spawn, level, col)
-        info = self._new_info(k_info, level, col, origin)
+        info = self._new_info(k_info, level, col, origin, ob.yaw_of(qpos[3:7]))
         data = self.make_data().replace(qpos=qpos, qvel=qvel)
         obs, clean, base, scan_rel = self._observe(qpos, qvel, info)
         zero = jnp.zeros(())
@@ -378,15 +382,19 @@ class LocomotionEnv(Env):
 
     def _advance(self, k_cmd: jax.Array, k_next: jax.Array, info: LocoInfo, s: Readout, action: jax.Array,
                  reward: jax.Array) -> LocoInfo:
-        """The task state of the continuing episode: step count, command (resampled on its timer),
-        gait clock, last action and joint velocities, feet air time, return."""
+        """The task state of the continuing episode: step count, command (resampled on its timer,
+        its yaw rate steering to the heading), gait clock, last action and joint velocities, feet
+        air time, return."""
         resample = info.command_steps_left <= 1
         contact = s.foot_force[:, 2] > 1.0
+        command = jnp.where(resample, cmd.sample_command(k_cmd, self.cfg.commands), info.command)
+        heading = jnp.where(resample, cmd.sample_heading(jax.random.fold_in(k_cmd, 1)), info.heading)
         return info.replace(
             rng=k_next,
             step=info.step + 1,
-            command=jnp.where(resample, cmd.sample_command(k_cmd, self.cfg.commands), info.command),
+            command=cmd.steer(command, heading, s.base.yaw, self.cfg.commands),
             command_steps_left=jnp.where(resample, self._resample_steps, info.command_steps_left - 1),
+            heading=heading,
             gait_phase=cmd.advance_phase(info.gait_phase, self.dt, self.robot.gait_period),
             last_action=action,
             last_joint_vel=s.joint_vel,
@@ -408,7 +416,7 @@ class LocomotionEnv(Env):
             tile_size=self.cfg.terrain.tile_size, num_levels=self.grid.num_levels)[0]
         k_spawn, k_info = jax.random.split(k_reset)
         r_qpos, r_qvel, r_origin = self._spawn(k_spawn, level, info.col)
-        fresh = self._new_info(k_info, level, info.col, r_origin)
+        fresh = self._new_info(k_info, level, info.col, r_origin, ob.yaw_of(r_qpos[3:7]))
         data = data.replace(
             qpos=jnp.where(done, r_qpos, qpos),
             qvel=jnp.where(done, r_qvel, qvel),

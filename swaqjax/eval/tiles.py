@@ -22,7 +22,8 @@ DEFAULT_NUM_LEVELS = 4  # default --levels: this many levels spread over the gri
 
 def eval_env_config(env_cfg: C.EnvConfig, command: float, max_seconds: float,
                     randomization: bool = True) -> C.EnvConfig:
-    """The training env config with a fixed forward command (v_x = command, v_y = yaw = 0).
+    """The training env config with a fixed forward command (v_x = command, v_y = yaw rate = 0,
+    no heading steering).
 
     `zero_below` is set to 0 so a small command is not zeroed; the time limit is stretched to
     `max_seconds` if that is longer, so the first episode is not truncated early. Noise and
@@ -30,7 +31,7 @@ def eval_env_config(env_cfg: C.EnvConfig, command: float, max_seconds: float,
     """
     v = float(command)
     commands = dataclasses.replace(env_cfg.commands, lin_vel_x=(v, v), lin_vel_y=(0.0, 0.0),
-                                   ang_vel_yaw=(0.0, 0.0), zero_below=0.0)
+                                   ang_vel_yaw=(0.0, 0.0), zero_below=0.0, heading=False)
     physics = dataclasses.replace(env_cfg.physics,
                                   episode_length_s=max(env_cfg.physics.episode_length_s, float(max_seconds)))
     rand = env_cfg.randomization if randomization else dataclasses.replace(env_cfg.randomization, enabled=False)

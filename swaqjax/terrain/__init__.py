@@ -1,6 +1,8 @@
 """Curriculum terrain: host-side generation, device-side height queries, curriculum, MJCF."""
 
-from swaqjax.terrain.curriculum import initial_cols, initial_levels, spawn_point, update_levels
+from swaqjax.terrain.curriculum import (
+    equilibrium_mean_level, initial_cols, initial_levels, spawn_point, update_levels,
+)
 from swaqjax.terrain.generate import TerrainGrid, column_counts, column_types, generate, height_at
 from swaqjax.terrain.mjcf import add_hfield, hfield_layout
 from swaqjax.terrain.scan import TerrainArrays, height_scan, scan_points, terrain_height, to_device
@@ -11,6 +13,7 @@ __all__ = [
     "add_hfield",
     "column_counts",
     "column_types",
+    "equilibrium_mean_level",
     "generate",
     "height_at",
     "height_scan",
