@@ -298,3 +298,25 @@ def test_equilibrium_mean_level_against_hand_values():
         equilibrium_mean_level(0.0, 0.0, 10)
     with pytest.raises(ValueError, match="p_up"):
         equilibrium_mean_level(0.8, 0.4, 10)
+
+
+def test_curriculum_rates_count_each_tiles_moves():
+    """experiments/curriculum_rates.py: per (type, level), the share of first episodes that went
+    up and down; per type their mean over levels and its stationary mean level."""
+    from conftest import load_script
+
+    from swaqjax.eval.tiles import env_layout
+
+    script = load_script("curriculum_rates")
+    cols = {t: i for i, t in enumerate(TERRAIN_TYPES)}
+    layout = env_layout(cols, [1, 3], 4, None)  # 5 types x 2 levels x 4 episodes, in that order
+    moves = np.zeros(len(layout.rows), np.int32)
+    moves[layout.envs_of("rough", 1)] = [1, 1, 1, -1]
+    moves[layout.envs_of("rough", 3)] = [1, 0, 0, -1]
+    moves[layout.envs_of("stairs_up", 3)] = [-1, -1, 0, 0]
+    out = script.rates(moves, layout, [1, 3], 10)
+    assert out["rough"]["levels"]["1"] == {"p_up": 0.75, "p_down": 0.25, "episodes": 4}
+    assert (out["rough"]["p_up"], out["rough"]["p_down"]) == (0.5, 0.25)
+    assert out["rough"]["mean_level"] == pytest.approx(equilibrium_mean_level(0.5, 0.25, 10))
+    assert out["stairs_up"]["p_up"] == 0.0 and out["stairs_up"]["mean_level"] == pytest.approx(0.0, abs=1e-9)
+    assert math.isnan(out["slope_down"]["mean_level"])  # nothing moved: no stationary mean to give

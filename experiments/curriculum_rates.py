@@ -1,0 +1,126 @@
+"""What the curriculum decides for a trained policy's episodes, under drawn yaw rates and under headings.
+
+    python experiments/curriculum_rates.py --policy policies/g1_swaq [--levels 1,3,5] [--episodes-per-tile 8]
+        [--stochastic] [--json out.json]
+
+The policy (a policy folder: python -m swaqjax.export) walks one 20 s training episode per env
+on each terrain type and level, under the TRAINING command distribution (not eval's fixed
+forward command), domain randomisation and pushes on, once with env.commands.heading false and
+once true; its actions are the mean, or with --stochastic drawn as in training (mean + std *
+N(0, 1)). Each episode's curriculum decision is the env's own: the level it respawns on after
+its first episode ends, against the level it started on (up, down or stay). Per type and level:
+P(up), P(down); per type the stationary mean level of its rates over the evaluated levels
+(`terrain.equilibrium_mean_level`, as if the rates held on every level: a rough gauge; the
+perfect tracker's ceiling is experiments/curriculum_ceiling.py's). Levels must be >= 1 and below
+the top (a demotion from 0 and a promotion from the top are not visible as a level change).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swaqjax.deploy.jax_policy import actor_module, load_policy_folder
+from swaqjax.env import LocomotionEnv
+from swaqjax.eval.rollout import _action, episode_keys
+from swaqjax.eval.tiles import env_layout, resolve_levels, type_columns
+from swaqjax.methods import actor_obs
+from swaqjax.robots import get_robot
+from swaqjax.terrain import equilibrium_mean_level, generate
+
+
+def first_episode_moves(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int,
+                        sample: float | None) -> np.ndarray:
+    """[N] int: each env's first-episode curriculum move (+1 up, -1 down, 0 stay; 0 also where
+    the episode did not end within `steps`)."""
+    def run(keys, levels, cols):
+        state = jax.vmap(env.reset_on)(keys, levels, cols)
+        n = keys.shape[0]
+
+        def one(carry, _):
+            state, a_carry, first, alive, move, key = carry
+            key, k_noise = jax.random.split(key)
+            a_carry, out = actor.apply(variables, a_carry, actor_obs(method, state.obs)[None], first[None],
+                                       method="policy")
+            nxt = jax.vmap(env.step)(state, _action(out, k_noise, sample))
+            done = nxt.terminated | nxt.truncated
+            ended = alive & done
+            move = jnp.where(ended, jnp.sign(nxt.info.level - state.info.level), move)
+            return (nxt, a_carry, done, alive & ~done, move, key), None
+
+        carry = (state, actor.initialize_carry(n), jnp.ones(n, bool), jnp.ones(n, bool), jnp.zeros(n, jnp.int32),
+                 jax.random.fold_in(keys[0], 1))
+        carry, _ = jax.lax.scan(one, carry, None, length=steps)
+        return carry[4]
+
+    return np.asarray(jax.jit(run)(keys, levels, cols))
+
+
+def rates(moves: np.ndarray, layout, level_list: list[int], num_levels: int) -> dict:
+    """{type: {"levels": {level: {p_up, p_down, episodes}}, p_up, p_down, mean_level}}."""
+    out = {}
+    for t in layout.present:
+        per, ups, downs = {}, [], []
+        for lv in level_list:
+            m = moves[layout.envs_of(t, lv)]
+            per[str(lv)] = {"p_up": float(np.mean(m > 0)), "p_down": float(np.mean(m < 0)), "episodes": int(m.size)}
+            ups.append(per[str(lv)]["p_up"])
+            downs.append(per[str(lv)]["p_down"])
+        p_up, p_down = float(np.mean(ups)), float(np.mean(downs))
+        mean_level = equilibrium_mean_level(p_up, p_down, num_levels) if p_up + p_down > 0 else math.nan
+        out[t] = {"levels": per, "p_up": p_up, "p_down": p_down, "mean_level": mean_level}
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--policy", type=Path, required=True, help="a policy folder, e.g. policies/g1_swaq")
+    p.add_argument("--levels", default="1,3,5")
+    p.add_argument("--episodes-per-tile", type=int, default=8)
+    p.add_argument("--stochastic", action="store_true", help="actions drawn as in training, not the mean")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path)
+    args = p.parse_args(argv)
+
+    cfg, variables, _ = load_policy_folder(args.policy)
+    method, actor, _ = actor_module(cfg)
+    robot, grid = get_robot(cfg.robot), generate(cfg.env.terrain)
+    level_list = resolve_levels(args.levels, grid.num_levels)
+    if min(level_list) < 1 or max(level_list) >= grid.num_levels - 1:
+        raise SystemExit(f"--levels {args.levels}: each in 1..{grid.num_levels - 2} (a move off level 0 or the top "
+                         "is not visible as a level change)")
+    layout = env_layout(type_columns(grid.col_types), level_list, args.episodes_per_tile, None)
+    type_idx, col, lvl, ep = layout.arrays()
+    keys = episode_keys(args.seed, type_idx, lvl, ep)
+    sample = math.inf if args.stochastic else None
+    report = {"policy": str(args.policy), "levels": level_list, "episodes_per_tile": args.episodes_per_tile,
+              "actions": "sampled" if args.stochastic else "mean", "runs": {}}
+    for heading in (False, True):
+        env_cfg = dataclasses.replace(cfg.env, num_envs=len(layout.rows),
+                                      commands=dataclasses.replace(cfg.env.commands, heading=heading))
+        env = LocomotionEnv(robot, env_cfg, grid=grid)
+        t0 = time.perf_counter()
+        moves = first_episode_moves(env, actor, method, variables, keys, jnp.asarray(lvl), jnp.asarray(col),
+                                    env_cfg.physics.episode_steps, sample)
+        name = "heading" if heading else "yaw_rate"
+        report["runs"][name] = rates(moves, layout, level_list, grid.num_levels)
+        print(f"commands {name} ({time.perf_counter() - t0:.0f} s), {report['actions']} actions, levels {level_list}:")
+        for t, r in report["runs"][name].items():
+            per = ", ".join(f"L{lv} {v['p_up']:.2f}/{v['p_down']:.2f}" for lv, v in r["levels"].items())
+            print(f"  {t:12s} up/down {per}; over them {r['p_up']:.2f}/{r['p_down']:.2f} -> ~{r['mean_level']:.2f}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
