@@ -171,3 +171,26 @@ def test_a_perfect_tracker_is_promoted_far_more_often_under_headings():
         env, commands=dataclasses.replace(env.commands, heading=h)), 2000, 1.0) for h in (False, True)}
     assert 0.45 < out[False]["p_up"] < 0.62 and 0.36 < out[False]["p_down"] < 0.52, out
     assert out[True]["p_up"] > 0.83 and out[True]["p_down"] < 0.16, out
+
+
+def test_yaw_tracking_recovers_a_planted_turn_and_its_oscillation():
+    """experiments/yaw_tracking.py: yaw rates that follow 0.8 x the command plus a 1 rad/s-amplitude
+    oscillation with the gait period give slope 0.8, an oscillation std of 1/sqrt(2), a kernel on
+    the period mean near 1 and on the instantaneous rate far below it; a dead env is left out."""
+    script = load_script("yaw_tracking")
+    rng = np.random.default_rng(0)
+    n, steps, period = 50, 400, 40
+    c = rng.uniform(-1, 1, n)
+    t = np.arange(steps)[:, None]
+    wz = 0.8 * c[None] + np.sin(2 * np.pi * t / period + rng.uniform(0, 6, n)[None])
+    alive = np.ones(n, bool)
+    alive[3] = False
+    wz[:, 3] = 50.0
+    out = script.summarize(c, wz, alive, skip=0, period=period, sigma=0.25)
+    assert out["envs"] == 49 and out["slope"] == pytest.approx(0.8, abs=0.02) and out["correlation"] > 0.99
+    assert out["oscillation_std"] == pytest.approx(1 / math.sqrt(2), abs=0.02)
+    assert out["kernel_period_mean"] > 0.9 and out["kernel"] < 0.5
+    names = ("left_ankle_roll_joint", "left_knee_joint", "waist_yaw_joint")
+    np.testing.assert_array_equal(script.noise_mask(names, ["ankle", "waist"]), [0.0, 1.0, 0.0])
+    with pytest.raises(ValueError, match="no joint"):
+        script.noise_mask(names, ["elbow"])

@@ -1,0 +1,138 @@
+"""Does a policy follow its yaw-rate command? The base's yaw rate against the command, per env.
+
+    python experiments/yaw_tracking.py --policy policies/g1_swaq [--levels 0,1] [--episodes-per-tile 12]
+        [--stochastic [--max-action-std X] [--noise-free waist ankle ...]] [--seconds 9] [--json out.json]
+
+The policy walks the TRAINING command distribution with drawn yaw rates (env.commands.heading
+false: one command per env for the first 10 s), randomisation and pushes on, on every terrain
+type at the given levels. Per env: the mean of the base's body-frame yaw rate (qvel[5]) after
+the first second, and its standard deviation (the oscillation about that mean). Reported: the
+least-squares slope and correlation of the mean yaw rate on the command (1: it turns as told;
+0: it ignores the command), the median oscillation, and the mean of the tracking reward's kernel
+exp(-(command - yaw rate)^2 / tracking_sigma) on the instantaneous rate (what training rewards)
+and on the rate averaged over one gait period. `--noise-free` names joints (substrings of their
+names) whose actions are drawn without noise, to find which joints' noise swings the base.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from swaqjax.deploy.jax_policy import actor_module, load_policy_folder
+from swaqjax.env import LocomotionEnv
+from swaqjax.eval.pipeline import action_sample
+from swaqjax.eval.rollout import episode_keys
+from swaqjax.eval.tiles import env_layout, resolve_levels, type_columns
+from swaqjax.methods import actor_obs
+from swaqjax.robots import get_robot
+from swaqjax.terrain import generate
+
+
+def noise_mask(joint_names: tuple[str, ...], noise_free: list[str]) -> np.ndarray:
+    """[A] 0.0 for the joints whose name contains one of `noise_free`, else 1.0; ValueError for a
+    name that matches no joint."""
+    for part in noise_free:
+        if not any(part in j for j in joint_names):
+            raise ValueError(f"--noise-free {part}: no joint of {', '.join(joint_names)} contains it")
+    return np.array([0.0 if any(p in j for p in noise_free) else 1.0 for j in joint_names], np.float32)
+
+
+def yaw_rates(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int,
+              sample: float | None, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(command yaw rate [N] at the start, base yaw rate [steps, N] rad/s, alive to the end [N]).
+    Actions: the mean (`sample` None), or mean + mask * min(std, sample) * N(0, 1)."""
+    def draw(out, key):
+        if sample is None:
+            return out.mean[0]
+        std = jnp.minimum(jnp.exp(out.log_std), sample) * mask
+        return out.mean[0] + std * jax.random.normal(key, out.mean[0].shape)
+
+    def run(keys, levels, cols):
+        state = jax.vmap(env.reset_on)(keys, levels, cols)
+        n = keys.shape[0]
+
+        def one(carry, _):
+            state, a_carry, first, alive, key = carry
+            key, k_noise = jax.random.split(key)
+            a_carry, out = actor.apply(variables, a_carry, actor_obs(method, state.obs)[None], first[None],
+                                       method="policy")
+            nxt = jax.vmap(env.step)(state, draw(out, k_noise))
+            alive = alive & ~(nxt.terminated | nxt.truncated)
+            return (nxt, a_carry, jnp.zeros(n, bool), alive, key), nxt.data.qvel[:, 5]
+
+        carry = (state, actor.initialize_carry(n), jnp.ones(n, bool), jnp.ones(n, bool), jax.random.fold_in(keys[0], 1))
+        carry, wz = jax.lax.scan(one, carry, None, length=steps)
+        return state.info.command[:, 2], wz, carry[3]
+
+    c, wz, alive = jax.jit(run)(keys, levels, cols)
+    return np.asarray(c), np.asarray(wz), np.asarray(alive)
+
+
+def summarize(command: np.ndarray, wz: np.ndarray, alive: np.ndarray, skip: int, period: int,
+              sigma: float) -> dict[str, float]:
+    """The slope, correlation and kernels of the module docstring, over the envs `alive` to the end."""
+    c, w = command[alive], wz[skip:, alive]
+    mean = w.mean(0)
+    slope, intercept = np.linalg.lstsq(np.stack([c, np.ones_like(c)], 1), mean, rcond=None)[0]
+    smooth = sliding_window_view(w, period, axis=0).mean(-1)
+    return {"envs": int(alive.sum()), "slope": float(slope), "intercept": float(intercept),
+            "correlation": float(np.corrcoef(c, mean)[0, 1]), "oscillation_std": float(np.median(w.std(0))),
+            "kernel": float(np.exp(-np.square(c[None] - w) / sigma).mean()),
+            "kernel_period_mean": float(np.exp(-np.square(c[None] - smooth) / sigma).mean())}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--policy", type=Path, required=True)
+    p.add_argument("--levels", default="0,1")
+    p.add_argument("--episodes-per-tile", type=int, default=12)
+    p.add_argument("--stochastic", action="store_true")
+    p.add_argument("--max-action-std", type=float, default=0.0)
+    p.add_argument("--noise-free", nargs="*", default=[], metavar="JOINT", help="with --stochastic: joints "
+                   "(substrings of their names, e.g. waist ankle) drawn without noise")
+    p.add_argument("--seconds", type=float, default=9.0, help="< env.commands.resample_s: one command per env")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path)
+    args = p.parse_args(argv)
+
+    cfg, variables, _ = load_policy_folder(args.policy)
+    method, actor, _ = actor_module(cfg)
+    robot, grid = get_robot(cfg.robot), generate(cfg.env.terrain)
+    layout = env_layout(type_columns(grid.col_types), resolve_levels(args.levels, grid.num_levels),
+                        args.episodes_per_tile, None)
+    type_idx, col, lvl, ep = layout.arrays()
+    env_cfg = dataclasses.replace(cfg.env, num_envs=len(layout.rows),
+                                  commands=dataclasses.replace(cfg.env.commands, heading=False))
+    env = LocomotionEnv(robot, env_cfg, grid=grid)
+    sample = action_sample(args.stochastic, args.max_action_std)
+    mask = noise_mask(robot.joint_names, args.noise_free)
+    steps = int(round(args.seconds / env.dt))
+    c, wz, alive = yaw_rates(env, actor, method, variables, episode_keys(args.seed, type_idx, lvl, ep),
+                             jnp.asarray(lvl), jnp.asarray(col), steps, sample, mask)
+    period = max(int(round(robot.gait_period / env.dt)), 1)
+    out = summarize(c, wz, alive, int(round(1.0 / env.dt)), period, cfg.env.rewards.tracking_sigma)
+    out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
+               actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds,
+               noise_free=[j for j, m in zip(robot.joint_names, mask) if m == 0])
+    quiet = f", no noise on {', '.join(out['noise_free'])}" if out["noise_free"] else ""
+    print(f"{out['actions']} actions{quiet}, {out['envs']} envs: mean yaw rate = {out['slope']:.3f} x command "
+          f"{out['intercept']:+.3f} rad/s (correlation {out['correlation']:.3f}); oscillation std "
+          f"{out['oscillation_std']:.2f} rad/s; tracking kernel {out['kernel']:.3f} on the instantaneous rate, "
+          f"{out['kernel_period_mean']:.3f} on its mean over one gait period")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=1))
+    return 0 if math.isfinite(out["slope"]) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
