@@ -23,6 +23,7 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -35,6 +36,39 @@ from swaqjax.eval.tiles import env_layout, resolve_levels, type_columns
 from swaqjax.methods import actor_obs
 from swaqjax.robots import get_robot
 from swaqjax.terrain import equilibrium_mean_level, generate
+
+
+class PolicyTiles(NamedTuple):
+    """A policy folder and one env per (terrain type, level, episode) for it to walk."""
+
+    cfg: Any  # the policy's training config
+    variables: dict  # its deployed actor's variables
+    method: Any
+    actor: Any
+    robot: Any
+    grid: Any  # the training terrain grid
+    layout: Any  # eval.tiles.EnvLayout
+    keys: jax.Array  # [N] one PRNG key per env (eval's episode_keys)
+    levels: jax.Array  # [N] int32
+    cols: jax.Array  # [N] int32
+
+
+def policy_tiles(policy: Path, levels: str, episodes_per_tile: int, seed: int) -> PolicyTiles:
+    """Load `policy` and lay out `episodes_per_tile` envs on each type's first column at `levels`."""
+    cfg, variables, _ = load_policy_folder(policy)
+    method, actor, _ = actor_module(cfg)
+    robot, grid = get_robot(cfg.robot), generate(cfg.env.terrain)
+    layout = env_layout(type_columns(grid.col_types), resolve_levels(levels, grid.num_levels), episodes_per_tile, None)
+    type_idx, col, lvl, ep = layout.arrays()
+    return PolicyTiles(cfg, variables, method, actor, robot, grid, layout, episode_keys(seed, type_idx, lvl, ep),
+                       jnp.asarray(lvl), jnp.asarray(col))
+
+
+def tiles_env(t: PolicyTiles, heading: bool) -> LocomotionEnv:
+    """The policy's training env, one env per tile of `t`, its yaw rate steered to headings or drawn."""
+    env_cfg = dataclasses.replace(t.cfg.env, num_envs=len(t.layout.rows),
+                                  commands=dataclasses.replace(t.cfg.env.commands, heading=heading))
+    return LocomotionEnv(t.robot, env_cfg, grid=t.grid)
 
 
 def first_episode_moves(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int,
@@ -90,32 +124,26 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
 
-    cfg, variables, _ = load_policy_folder(args.policy)
-    method, actor, _ = actor_module(cfg)
-    robot, grid = get_robot(cfg.robot), generate(cfg.env.terrain)
-    level_list = resolve_levels(args.levels, grid.num_levels)
-    if min(level_list) < 1 or max(level_list) >= grid.num_levels - 1:
-        raise SystemExit(f"--levels {args.levels}: each in 1..{grid.num_levels - 2} (a move off level 0 or the top "
+    t = policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
+    num_levels = t.grid.num_levels
+    level_list = resolve_levels(args.levels, num_levels)
+    if min(level_list) < 1 or max(level_list) >= num_levels - 1:
+        raise SystemExit(f"--levels {args.levels}: each in 1..{num_levels - 2} (a move off level 0 or the top "
                          "is not visible as a level change)")
-    layout = env_layout(type_columns(grid.col_types), level_list, args.episodes_per_tile, None)
-    type_idx, col, lvl, ep = layout.arrays()
-    keys = episode_keys(args.seed, type_idx, lvl, ep)
     sample = math.inf if args.stochastic else None
     report = {"policy": str(args.policy), "levels": level_list, "episodes_per_tile": args.episodes_per_tile,
               "actions": "sampled" if args.stochastic else "mean", "runs": {}}
     for heading in (False, True):
-        env_cfg = dataclasses.replace(cfg.env, num_envs=len(layout.rows),
-                                      commands=dataclasses.replace(cfg.env.commands, heading=heading))
-        env = LocomotionEnv(robot, env_cfg, grid=grid)
+        env = tiles_env(t, heading)
         t0 = time.perf_counter()
-        moves = first_episode_moves(env, actor, method, variables, keys, jnp.asarray(lvl), jnp.asarray(col),
-                                    env_cfg.physics.episode_steps, sample)
+        moves = first_episode_moves(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols,
+                                    env.cfg.physics.episode_steps, sample)
         name = "heading" if heading else "yaw_rate"
-        report["runs"][name] = rates(moves, layout, level_list, grid.num_levels)
+        report["runs"][name] = rates(moves, t.layout, level_list, num_levels)
         print(f"commands {name} ({time.perf_counter() - t0:.0f} s), {report['actions']} actions, levels {level_list}:")
-        for t, r in report["runs"][name].items():
+        for terrain, r in report["runs"][name].items():
             per = ", ".join(f"L{lv} {v['p_up']:.2f}/{v['p_down']:.2f}" for lv, v in r["levels"].items())
-            print(f"  {t:12s} up/down {per}; over them {r['p_up']:.2f}/{r['p_down']:.2f} -> ~{r['mean_level']:.2f}")
+            print(f"  {terrain:12s} up/down {per}; over them {r['p_up']:.2f}/{r['p_down']:.2f} -> ~{r['mean_level']:.2f}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=1))

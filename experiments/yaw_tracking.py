@@ -17,9 +17,9 @@ names) whose actions are drawn without noise, to find which joints' noise swings
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
+import sys
 from pathlib import Path
 
 import jax
@@ -27,14 +27,12 @@ import jax.numpy as jnp
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from swaqjax.deploy.jax_policy import actor_module, load_policy_folder
 from swaqjax.env import LocomotionEnv
 from swaqjax.eval.pipeline import action_sample
-from swaqjax.eval.rollout import episode_keys
-from swaqjax.eval.tiles import env_layout, resolve_levels, type_columns
 from swaqjax.methods import actor_obs
-from swaqjax.robots import get_robot
-from swaqjax.terrain import generate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import curriculum_rates as CR  # noqa: E402
 
 
 def noise_mask(joint_names: tuple[str, ...], noise_free: list[str]) -> np.ndarray:
@@ -104,22 +102,14 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
 
-    cfg, variables, _ = load_policy_folder(args.policy)
-    method, actor, _ = actor_module(cfg)
-    robot, grid = get_robot(cfg.robot), generate(cfg.env.terrain)
-    layout = env_layout(type_columns(grid.col_types), resolve_levels(args.levels, grid.num_levels),
-                        args.episodes_per_tile, None)
-    type_idx, col, lvl, ep = layout.arrays()
-    env_cfg = dataclasses.replace(cfg.env, num_envs=len(layout.rows),
-                                  commands=dataclasses.replace(cfg.env.commands, heading=False))
-    env = LocomotionEnv(robot, env_cfg, grid=grid)
+    t = CR.policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
+    env, robot = CR.tiles_env(t, heading=False), t.robot
     sample = action_sample(args.stochastic, args.max_action_std)
     mask = noise_mask(robot.joint_names, args.noise_free)
     steps = int(round(args.seconds / env.dt))
-    c, wz, alive = yaw_rates(env, actor, method, variables, episode_keys(args.seed, type_idx, lvl, ep),
-                             jnp.asarray(lvl), jnp.asarray(col), steps, sample, mask)
+    c, wz, alive = yaw_rates(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols, steps, sample, mask)
     period = max(int(round(robot.gait_period / env.dt)), 1)
-    out = summarize(c, wz, alive, int(round(1.0 / env.dt)), period, cfg.env.rewards.tracking_sigma)
+    out = summarize(c, wz, alive, int(round(1.0 / env.dt)), period, t.cfg.env.rewards.tracking_sigma)
     out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
                actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds,
                noise_free=[j for j, m in zip(robot.joint_names, mask) if m == 0])
