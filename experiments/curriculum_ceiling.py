@@ -34,7 +34,8 @@ def episode_outcomes(key: jax.Array, cfg: C.EnvConfig, n: int, speed_factor: flo
     steps = int(round(p.episode_length_s / p.ctrl_dt))
     every = cmd.resample_steps(c, p.ctrl_dt)
 
-    def draw(k, yaw):
+    def draw(k):
+        """(the planar command and drawn yaw rate [3], the heading []) of one resample."""
         k_cmd, k_head = jax.random.split(k)
         heading = cmd.sample_heading(k_head)
         return cmd.sample_command(k_cmd, c), heading
@@ -42,12 +43,11 @@ def episode_outcomes(key: jax.Array, cfg: C.EnvConfig, n: int, speed_factor: flo
     def walk(k):
         k_yaw, k_run = jax.random.split(k)
         yaw = jax.random.uniform(k_yaw, (), minval=-jnp.pi, maxval=jnp.pi)
-        command, heading = draw(jax.random.fold_in(k_run, 0), yaw)
+        command, heading = draw(jax.random.fold_in(k_run, 0))
 
         def body(carry, t):
             pos, yaw, command, heading = carry
-            new = jax.random.fold_in(k_run, t)
-            fresh_cmd, fresh_head = draw(new, yaw)
+            fresh_cmd, fresh_head = draw(jax.random.fold_in(k_run, t))
             resample = (t > 0) & (t % every == 0)
             command = jnp.where(resample, fresh_cmd, command)
             heading = jnp.where(resample, fresh_head, heading)
