@@ -71,31 +71,44 @@ def tiles_env(t: PolicyTiles, heading: bool) -> LocomotionEnv:
     return LocomotionEnv(t.robot, env_cfg, grid=t.grid)
 
 
+def walk(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int, draw, record):
+    """The policy rolled out for `steps` control steps from a reset on each env's tile (its LSTM
+    state reset where an episode ends). `draw(out, key) -> [N, A]` makes the actions of the
+    actor's output; `record(state, nxt, alive) -> arrays` is stacked over the steps (`alive`: the
+    env's first episode had not ended before this step). Returns (the reset state's task state
+    `LocoInfo`, the records and alive to the end [N], these two as numpy)."""
+    def run(keys, levels, cols):
+        start = jax.vmap(env.reset_on)(keys, levels, cols)
+        n = keys.shape[0]
+
+        def one(carry, _):
+            state, a_carry, first, alive, key = carry
+            key, k_noise = jax.random.split(key)
+            a_carry, out = actor.apply(variables, a_carry, actor_obs(method, state.obs)[None], first[None],
+                                       method="policy")
+            nxt = jax.vmap(env.step)(state, draw(out, k_noise))
+            done = nxt.terminated | nxt.truncated
+            return (nxt, a_carry, done, alive & ~done, key), record(state, nxt, alive)
+
+        carry = (start, actor.initialize_carry(n), jnp.ones(n, bool), jnp.ones(n, bool), jax.random.fold_in(keys[0], 1))
+        carry, records = jax.lax.scan(one, carry, None, length=steps)
+        return start.info, records, carry[3]
+
+    info, records, alive = jax.jit(run)(keys, levels, cols)
+    return info, jax.tree.map(np.asarray, records), np.asarray(alive)
+
+
 def first_episode_moves(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int,
                         sample: float | None) -> np.ndarray:
     """[N] int: each env's first-episode curriculum move (+1 up, -1 down, 0 stay; 0 also where
     the episode did not end within `steps`)."""
-    def run(keys, levels, cols):
-        state = jax.vmap(env.reset_on)(keys, levels, cols)
-        n = keys.shape[0]
+    def move(state, nxt, alive):  # nonzero only at the step the first episode ends
+        ended = alive & (nxt.terminated | nxt.truncated)
+        return jnp.where(ended, jnp.sign(nxt.info.level - state.info.level), 0)
 
-        def one(carry, _):
-            state, a_carry, first, alive, move, key = carry
-            key, k_noise = jax.random.split(key)
-            a_carry, out = actor.apply(variables, a_carry, actor_obs(method, state.obs)[None], first[None],
-                                       method="policy")
-            nxt = jax.vmap(env.step)(state, _action(out, k_noise, sample))
-            done = nxt.terminated | nxt.truncated
-            ended = alive & done
-            move = jnp.where(ended, jnp.sign(nxt.info.level - state.info.level), move)
-            return (nxt, a_carry, done, alive & ~done, move, key), None
-
-        carry = (state, actor.initialize_carry(n), jnp.ones(n, bool), jnp.ones(n, bool), jnp.zeros(n, jnp.int32),
-                 jax.random.fold_in(keys[0], 1))
-        carry, _ = jax.lax.scan(one, carry, None, length=steps)
-        return carry[4]
-
-    return np.asarray(jax.jit(run)(keys, levels, cols))
+    _, moves, _ = walk(env, actor, method, variables, keys, levels, cols, steps,
+                       lambda out, key: _action(out, key, sample), move)
+    return moves.sum(0)
 
 
 def rates(moves: np.ndarray, layout, level_list: list[int], num_levels: int) -> dict:

@@ -29,7 +29,6 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from swaqjax.env import LocomotionEnv
 from swaqjax.eval.pipeline import action_sample
-from swaqjax.methods import actor_obs
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import curriculum_rates as CR  # noqa: E402
@@ -54,25 +53,9 @@ def yaw_rates(env: LocomotionEnv, actor, method, variables, keys, levels, cols, 
         std = jnp.minimum(jnp.exp(out.log_std), sample) * mask
         return out.mean[0] + std * jax.random.normal(key, out.mean[0].shape)
 
-    def run(keys, levels, cols):
-        state = jax.vmap(env.reset_on)(keys, levels, cols)
-        n = keys.shape[0]
-
-        def one(carry, _):
-            state, a_carry, first, alive, key = carry
-            key, k_noise = jax.random.split(key)
-            a_carry, out = actor.apply(variables, a_carry, actor_obs(method, state.obs)[None], first[None],
-                                       method="policy")
-            nxt = jax.vmap(env.step)(state, draw(out, k_noise))
-            alive = alive & ~(nxt.terminated | nxt.truncated)
-            return (nxt, a_carry, jnp.zeros(n, bool), alive, key), nxt.data.qvel[:, 5]
-
-        carry = (state, actor.initialize_carry(n), jnp.ones(n, bool), jnp.ones(n, bool), jax.random.fold_in(keys[0], 1))
-        carry, wz = jax.lax.scan(one, carry, None, length=steps)
-        return state.info.command[:, 2], wz, carry[3]
-
-    c, wz, alive = jax.jit(run)(keys, levels, cols)
-    return np.asarray(c), np.asarray(wz), np.asarray(alive)
+    start, wz, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps, draw,
+                               lambda state, nxt, alive: nxt.data.qvel[:, 5])
+    return np.asarray(start.command[:, 2]), wz, alive
 
 
 def summarize(command: np.ndarray, wz: np.ndarray, alive: np.ndarray, skip: int, period: int,

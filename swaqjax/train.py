@@ -49,6 +49,7 @@ from swaqjax.algo.losses import RunningStats
 from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
 from swaqjax.checkpoint import PORTABLE, Checkpointer, config_diff, read_config, write_config
 from swaqjax.env import LocomotionEnv
+from swaqjax.env.observations import yaw_of
 from swaqjax.env.backend import (overflow_flags, raise_on_overflow, resolve_impl,
                                  with_resolved_impl)
 from swaqjax.interrupt import Interrupts
@@ -396,8 +397,7 @@ def train_seeds(cfg: C.TrainConfig, seeds: Sequence[int], run_dirs: Sequence[Pat
 
 def _base_yaw(env_state) -> jax.Array:
     """[...] rad: each env's base heading, from the (cut) data's free-joint quaternion."""
-    q = jnp.moveaxis(env_state.data["qpos"][..., 3:7], -1, 0)
-    return jnp.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+    return yaw_of(jnp.moveaxis(env_state.data["qpos"][..., 3:7], -1, 0))  # yaw_of reads q[0] .. q[3]
 
 
 # `LocoInfo` fields added after full checkpoints were written, and how a restore fills each from
