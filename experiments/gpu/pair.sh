@@ -8,10 +8,11 @@
 # NAME=SRC@ITER:SETTINGS forks run SRC at its checkpoint ITER (train --init-from), SRC restored first
 # from results/ROBOT/SRC (experiments keep --resumable) on a fresh machine:
 #   RUNS="g1_cap_f1430=g1_swaq_s0@1430:ppo.max_action_std=1.0 g1_s0:" (g1_s0: a plain run beside it)
-# What comes back under $OUT: NAME.train.log, and results.tar.partNN (<= 15 MB each): every run's config.json,
-# metrics.jsonl, plots, log and LATEST checkpoint (restore here: cat DIR/results.tar.part* | tar x -C runs;
-# a later call carries runs/NAME back and resumes it). NAME.config.json and NAME.metrics.jsonl, copied as
-# they grow, stay only when the call is cut short before the end.
+# What comes back under $OUT: NAME.train.log, results.tar.gz.partNN (every run's config.json, metrics.jsonl,
+# plots and log) and NAME.ckpt.tar.partNN (the LATEST checkpoint of each run that fits; CKPT="NAME ..."
+# picks which first). Restore here: cat DIR/results.tar.gz.part* | tar xz -C runs; for each NAME:
+# cat DIR/NAME.ckpt.tar.part* | tar x -C runs (a later call carries runs/NAME back and resumes it).
+# NAME.config.json and NAME.metrics.jsonl, copied as they grow, stay only when the call is cut short.
 set -u
 mkdir -p runs
 if [ "${SETUP:-1}" = 1 ]; then source experiments/gpu/setup.sh || exit 1; fi  # SETUP=0: this machine's python (a dry run)
@@ -42,12 +43,26 @@ done
 copier=$!
 wait "${pids[@]}"
 kill $copier 2>/dev/null
-files=""
+# What comes back is bounded (at most 8 files, 16 MiB each, 64 MiB together): first every run's small
+# files (config, metrics, plots, logs) gzipped in results.tar.gz.partNN, then the latest checkpoint of
+# each run in the order of CKPT (default: RUNS' order) while the bound allows; a checkpoint that does
+# not fit stays on the machine (a call within 30 s resumes it there) and the log says so.
+small=""
 for name in "${names[@]}"; do
-  rm -f "$OUT/$name.metrics.jsonl" "$OUT/$name.config.json"  # in the tar below (the device returns <= 8 files)
-  latest=$(ls "runs/$name/checkpoints" 2>/dev/null | grep -E '^[0-9]+$' | sort -n | tail -1)
-  files="$files $(cd runs && ls -d "$name"/*.json "$name"/*.jsonl "$name"/*.png "$name".train.log 2>/dev/null | tr '\n' ' ')"
-  [ -n "$latest" ] && files="$files $name/checkpoints/$latest"
+  rm -f "$OUT/$name.metrics.jsonl" "$OUT/$name.config.json"  # in the tar below
+  small="$small $(cd runs && ls -d "$name"/*.json "$name"/*.jsonl "$name"/*.png "$name".train.log 2>/dev/null | tr '\n' ' ')"
 done
-tar cf - -C runs gpu.txt $files | split -b 15m -d - "$OUT/results.tar.part"
+tar czf - -C runs gpu.txt $small | split -b 15m -d - "$OUT/results.tar.gz.part"
+for name in ${CKPT:-${names[@]}}; do
+  latest=$(ls "runs/$name/checkpoints" 2>/dev/null | grep -E '^[0-9]+$' | sort -n | tail -1)
+  [ -z "$latest" ] && continue
+  size=$(du -sb "runs/$name/checkpoints/$latest" | cut -f1)
+  nfiles=$(ls "$OUT" | wc -l); used=$(du -sb "$OUT" | cut -f1)
+  parts=$(( size / (15 * 1048576) + 1 ))
+  if [ $(( nfiles + parts )) -gt 8 ] || [ $(( used + size + 1048576 )) -gt $(( 63 * 1048576 )) ]; then
+    echo "checkpoint $latest of $name ($(( size / 1048576 )) MiB) does not fit what comes back: left on the machine" | tee -a "$OUT/$name.train.log"
+    continue
+  fi
+  tar cf - -C runs "$name/checkpoints/$latest" | split -b 15m -d - "$OUT/$name.ckpt.tar.part"
+done
 ls -la "$OUT"
