@@ -13,6 +13,12 @@ P(up), P(down); per type the stationary mean level of its rates over the evaluat
 (`terrain.equilibrium_mean_level`, as if the rates held on every level: a rough gauge; the
 perfect tracker's ceiling is experiments/curriculum_ceiling.py's). Levels must be >= 1 and below
 the top (a demotion from 0 and a promotion from the top are not visible as a level change).
+
+Per type the same rates are also split by the direction of each episode's first planar command
+(in the base's heading frame; it holds for the first `resample_s` of the 20 s): forward (within
+45 degrees of +x), backward, sideways, or standing (zeroed under `zero_below`). `--lin-vel-x LO
+HI` / `--lin-vel-y LO HI` replace the policy's command ranges, e.g. Isaac Lab's G1 rough task's
+forward-only commands: --lin-vel-x 0 1 --lin-vel-y 0 0.
 """
 
 from __future__ import annotations
@@ -64,10 +70,11 @@ def policy_tiles(policy: Path, levels: str, episodes_per_tile: int, seed: int) -
                        jnp.asarray(lvl), jnp.asarray(col))
 
 
-def tiles_env(t: PolicyTiles, heading: bool) -> LocomotionEnv:
-    """The policy's training env, one env per tile of `t`, its yaw rate steered to headings or drawn."""
+def tiles_env(t: PolicyTiles, heading: bool, **ranges) -> LocomotionEnv:
+    """The policy's training env, one env per tile of `t`, its yaw rate steered to headings or drawn;
+    `ranges` (lin_vel_x=(lo, hi), ...) replace the policy's command ranges."""
     env_cfg = dataclasses.replace(t.cfg.env, num_envs=len(t.layout.rows),
-                                  commands=dataclasses.replace(t.cfg.env.commands, heading=heading))
+                                  commands=dataclasses.replace(t.cfg.env.commands, heading=heading, **ranges))
     return LocomotionEnv(t.robot, env_cfg, grid=t.grid)
 
 
@@ -99,16 +106,42 @@ def walk(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps
 
 
 def first_episode_moves(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int,
-                        sample: float | None) -> np.ndarray:
-    """[N] int: each env's first-episode curriculum move (+1 up, -1 down, 0 stay; 0 also where
-    the episode did not end within `steps`)."""
+                        sample: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """([N] int: each env's first-episode curriculum move (+1 up, -1 down, 0 stay; 0 also where
+    the episode did not end within `steps`), [N, 3] its first command (v_x, v_y m/s, yaw rate))."""
     def move(state, nxt, alive):  # nonzero only at the step the first episode ends
         ended = alive & (nxt.terminated | nxt.truncated)
         return jnp.where(ended, jnp.sign(nxt.info.level - state.info.level), 0)
 
-    _, moves, _ = walk(env, actor, method, variables, keys, levels, cols, steps,
-                       lambda out, key: _action(out, key, sample), move)
-    return moves.sum(0)
+    info, moves, _ = walk(env, actor, method, variables, keys, levels, cols, steps,
+                          lambda out, key: _action(out, key, sample), move)
+    return moves.sum(0), np.asarray(info.command)
+
+
+COMMAND_CLASSES = ("forward", "sideways", "backward", "standing")
+
+
+def command_classes(command: np.ndarray) -> np.ndarray:
+    """[N] str: each planar command (v_x, v_y) [N, >=2] of the base's heading frame as forward
+    (within 45 degrees of +x), backward (of -x), sideways (the rest) or standing (zero)."""
+    v = np.asarray(command, np.float64)[:, :2]
+    angle = np.abs(np.degrees(np.arctan2(v[:, 1], v[:, 0])))
+    out = np.where(angle <= 45, "forward", np.where(angle >= 135, "backward", "sideways"))
+    return np.where(np.linalg.norm(v, axis=1) == 0, "standing", out)
+
+
+def rates_by_command(moves: np.ndarray, classes: np.ndarray, layout, level_list: list[int]) -> dict:
+    """{type: {class: {p_up, p_down, episodes}}}: the moves of each type's envs at `level_list`,
+    pooled over the levels, by their first command's class (`command_classes`)."""
+    out = {}
+    for t in layout.present:
+        envs = np.concatenate([layout.envs_of(t, lv) for lv in level_list])
+        out[t] = {}
+        for c in COMMAND_CLASSES:
+            m = moves[envs][classes[envs] == c]
+            if m.size:
+                out[t][c] = {"p_up": float(np.mean(m > 0)), "p_down": float(np.mean(m < 0)), "episodes": int(m.size)}
+    return out
 
 
 def rates(moves: np.ndarray, layout, level_list: list[int], num_levels: int) -> dict:
@@ -133,9 +166,15 @@ def main(argv=None) -> int:
     p.add_argument("--levels", default="1,3,5")
     p.add_argument("--episodes-per-tile", type=int, default=8)
     p.add_argument("--stochastic", action="store_true", help="actions drawn as in training, not the mean")
+    p.add_argument("--lin-vel-x", type=float, nargs=2, metavar=("LO", "HI"), help="v_x command range [m/s]")
+    p.add_argument("--lin-vel-y", type=float, nargs=2, metavar=("LO", "HI"), help="v_y command range [m/s]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
+    ranges = {k: tuple(v) for k, v in (("lin_vel_x", args.lin_vel_x), ("lin_vel_y", args.lin_vel_y)) if v}
+    for k, (lo, hi) in ranges.items():
+        if lo > hi:
+            raise SystemExit(f"--{k.replace('_', '-')} {lo:g} {hi:g}: LO must be <= HI")
 
     t = policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
     num_levels = t.grid.num_levels
@@ -145,18 +184,26 @@ def main(argv=None) -> int:
                          "is not visible as a level change)")
     sample = math.inf if args.stochastic else None
     report = {"policy": str(args.policy), "levels": level_list, "episodes_per_tile": args.episodes_per_tile,
-              "actions": "sampled" if args.stochastic else "mean", "runs": {}}
+              "actions": "sampled" if args.stochastic else "mean", "runs": {}, "by_command": {}}
     for heading in (False, True):
-        env = tiles_env(t, heading)
+        env = tiles_env(t, heading, **ranges)
+        c = env.cfg.commands
+        report["commands"] = {"lin_vel_x": list(c.lin_vel_x), "lin_vel_y": list(c.lin_vel_y),
+                              "ang_vel_yaw": list(c.ang_vel_yaw)}
         t0 = time.perf_counter()
-        moves = first_episode_moves(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols,
-                                    env.cfg.physics.episode_steps, sample)
+        moves, command = first_episode_moves(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols,
+                                             env.cfg.physics.episode_steps, sample)
         name = "heading" if heading else "yaw_rate"
         report["runs"][name] = rates(moves, t.layout, level_list, num_levels)
-        print(f"commands {name} ({time.perf_counter() - t0:.0f} s), {report['actions']} actions, levels {level_list}:")
+        report["by_command"][name] = rates_by_command(moves, command_classes(command), t.layout, level_list)
+        print(f"commands {name} (v_x {c.lin_vel_x}, v_y {c.lin_vel_y}; {time.perf_counter() - t0:.0f} s), "
+              f"{report['actions']} actions, levels {level_list}:")
         for terrain, r in report["runs"][name].items():
             per = ", ".join(f"L{lv} {v['p_up']:.2f}/{v['p_down']:.2f}" for lv, v in r["levels"].items())
             print(f"  {terrain:12s} up/down {per}; over them {r['p_up']:.2f}/{r['p_down']:.2f} -> ~{r['mean_level']:.2f}")
+            split = ", ".join(f"{k} {v['p_up']:.2f}/{v['p_down']:.2f} (n {v['episodes']})"
+                              for k, v in report["by_command"][name][terrain].items())
+            print(f"  {'':12s} by first command: {split}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=1))

@@ -320,3 +320,27 @@ def test_curriculum_rates_count_each_tiles_moves():
     assert out["rough"]["mean_level"] == pytest.approx(equilibrium_mean_level(0.5, 0.25, 10))
     assert out["stairs_up"]["p_up"] == 0.0 and out["stairs_up"]["mean_level"] == pytest.approx(0.0, abs=1e-9)
     assert math.isnan(out["slope_down"]["mean_level"])  # nothing moved: no stationary mean to give
+
+
+def test_curriculum_rates_split_by_first_command():
+    """experiments/curriculum_rates.py: each first command's class by its direction in the heading
+    frame (45-degree sectors, zero = standing), and each type's moves pooled over levels by class."""
+    from conftest import load_script
+
+    from swaqjax.eval.tiles import env_layout
+
+    script = load_script("curriculum_rates")
+    command = np.array([[0.5, 0.0, 0.3], [0.5, 0.49, 0.0], [0.1, 0.8, 0.0], [-0.6, 0.1, 0.0],
+                        [0.0, 0.0, 1.0], [-0.31, -0.3, 0.0], [0.3, -0.31, 0.0], [0.0, -1.0, 0.0]])
+    assert script.command_classes(command).tolist() == [
+        "forward", "forward", "sideways", "backward", "standing", "backward", "sideways", "sideways"]
+    cols = {t: i for i, t in enumerate(TERRAIN_TYPES)}
+    layout = env_layout(cols, [1, 3], 2, None)  # 5 types x 2 levels x 2 episodes
+    moves = np.zeros(len(layout.rows), np.int32)
+    classes = np.full(len(layout.rows), "forward", dtype="<U8")
+    up1, up3 = layout.envs_of("stairs_up", 1), layout.envs_of("stairs_up", 3)
+    moves[up1], classes[up1] = [1, -1], ["forward", "backward"]
+    moves[up3], classes[up3] = [1, 0], ["forward", "forward"]
+    out = script.rates_by_command(moves, classes, layout, [1, 3])["stairs_up"]
+    assert out == {"forward": {"p_up": 2 / 3, "p_down": 0.0, "episodes": 3},
+                   "backward": {"p_up": 0.0, "p_down": 1.0, "episodes": 1}}

@@ -3,8 +3,10 @@
 # device call): each process gets an equal share of the GPU's memory, and the runs share its time.
 #   ROBOT=g1 TRAIN_MIN=7 RUNS="g1_noclip:env.rewards.only_positive_total=false g1_clip:" bash experiments/gpu/pair.sh
 # TRAIN_ARGS: extra train arguments (a CPU dry run: SETUP=0 TRAIN_ARGS="--preset smoke --iterations 2" CHUNK=1).
-# RUNS: NAME:SETTINGS entries, SETTINGS comma-separated --set items (empty: the defaults); a run dir
-# left on the warm machine is resumed. COMMON_SET: --set items of every run (space-separated).
+# RUNS: NAME:SETTINGS entries, SETTINGS comma-separated --set items (empty: the defaults; a tuple
+# value keeps its commas: env.commands.lin_vel_x=0,1,env.commands.lin_vel_y=0,0); a run dir
+# left on the warm machine, or kept resumable in results/ROBOT/NAME, is resumed. COMMON_SET: --set
+# items of every run (space-separated).
 # NAME=SRC@ITER:SETTINGS forks run SRC at its checkpoint ITER (train --init-from), SRC restored first
 # from results/ROBOT/SRC (experiments keep --resumable) on a fresh machine:
 #   RUNS="g1_cap_f1430=g1_swaq_s0@1430:ppo.max_action_std=1.0 g1_s0:" (g1_s0: a plain run beside it)
@@ -22,20 +24,26 @@ read -r -d "" -a entries <<< "${RUNS:?RUNS=\"NAME:SET,SET NAME2:...\"}"  # entri
 n=${#entries[@]}
 export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
 quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
+# restore_kept NAME: runs/NAME from results/ROBOT/NAME (experiments keep --resumable) unless it is here
+restore_kept() {
+  if [ ! -d "runs/$1/checkpoints" ] && [ -f "results/$ROBOT/$1/resume.tar.xz" ]; then
+    python3 -m swaqjax.experiments restore --kept "results/$ROBOT/$1" --runs-dir runs 2>&1 | quiet
+  fi
+}
 names=(); pids=()
 for e in "${entries[@]}"; do
   name=${e%%:*}; sets=${e#*:}; src=""
   if [[ $name == *=* ]]; then src=${name#*=}; name=${name%%=*}; fi
   names+=("$name")
+  sets=$(sed -E 's/,([A-Za-z_][A-Za-z0-9_.]*=)/ \1/g' <<< "$sets")  # a comma before KEY= starts an item
+  [ -z "$src" ] && restore_kept "$name"
   start=""; [ -d "runs/$name/checkpoints" ] && start="--resume"
   if [ -z "$start" ] && [ -n "$src" ]; then
-    if [ ! -d "runs/${src%@*}/checkpoints" ] && [ -f "results/$ROBOT/${src%@*}/resume.tar.xz" ]; then
-      python3 -m swaqjax.experiments restore --kept "results/$ROBOT/${src%@*}" --runs-dir runs 2>&1 | quiet
-    fi
+    restore_kept "${src%@*}"
     start="--init-from runs/$src"
   fi
   ( python3 -m swaqjax.train --robot "$ROBOT" --run "$name" $start --time-limit-min "${TRAIN_MIN:-7}" ${TRAIN_ARGS:-} \
-      --set chunk=${CHUNK:-10} checkpoint_every=50 ${COMMON_SET:-} ${sets//,/ } 2>&1 | quiet | tee -a "runs/$name.train.log" > "$OUT/$name.train.log" ) &
+      --set chunk=${CHUNK:-10} checkpoint_every=50 ${COMMON_SET:-} $sets 2>&1 | quiet | tee -a "runs/$name.train.log" > "$OUT/$name.train.log" ) &
   pids+=($!)
 done
 ( while sleep 10; do for name in "${names[@]}"; do cp "runs/$name/metrics.jsonl" "$OUT/$name.metrics.jsonl" 2>/dev/null
