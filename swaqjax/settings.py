@@ -149,7 +149,9 @@ ALL_REWARD_TERMS = REWARD_TERMS + EXTRA_REWARD_TERMS
 
 @dataclasses.dataclass(frozen=True)
 class CommandConfig:
-    """Velocity commands, resampled every `resample_s`; |command| under `zero_below` is zeroed."""
+    """Velocity commands, resampled every `resample_s`; |command| under `zero_below` is zeroed.
+    The ranges are legged_gym's; a robot's preset may narrow them (`RobotSpec.command_overrides`:
+    the G1 walks forward only, as Isaac Lab's rough-terrain G1)."""
 
     lin_vel_x: tuple[float, float] = (-1.0, 1.0)  # [m/s]
     lin_vel_y: tuple[float, float] = (-1.0, 1.0)  # [m/s]

@@ -129,6 +129,20 @@ def test_small_planar_commands_are_zeroed_but_not_the_yaw_rate():
     assert np.all(yaw != 0) and yaw.min() < -0.8 and yaw.max() > 0.8
 
 
+def test_the_g1_walks_forward_the_go1_every_way_and_a_saved_run_keeps_its_ranges():
+    """The G1's preset commands are Isaac Lab's rough-terrain G1's (v_x in [0, 1], no v_y), the
+    Go1's legged_gym's (+-1 in x and y); a G1 config saved with other ranges reads them back."""
+    from swaqjax import settings as S
+
+    g1, go1 = _samples(preset("g1").env.commands), _samples(preset("go1").env.commands)
+    assert g1[:, 0].min() >= 0 and g1[:, 0].max() > 0.95 and np.all(g1[:, 1] == 0)
+    assert go1[:, 0].min() < -0.95 and go1[:, 1].min() < -0.95 and go1[:, 1].max() > 0.95
+    data = S.to_dict(preset("g1"))
+    data["env"]["commands"].update(lin_vel_x=[-1.0, 1.0], lin_vel_y=[-1.0, 1.0])
+    old = S.from_dict(S.TrainConfig, data).env.commands
+    assert (old.lin_vel_x, old.lin_vel_y) == ((-1.0, 1.0), (-1.0, 1.0))
+
+
 def test_resample_steps():
     assert cmd.resample_steps(CommandConfig(resample_s=10.0), 0.02) == 500
     assert cmd.resample_steps(CommandConfig(resample_s=0.059), 0.02) == 3  # rounded, not floored
@@ -164,9 +178,9 @@ def test_a_perfect_tracker_is_promoted_far_more_often_under_headings():
     """experiments/curriculum_ceiling.py: under random yaw rates a robot that walks its commands
     exactly walks circles and is demoted in ~44 % of its episodes (mean level 4.2 at best); under
     headings it walks straight and goes up in ~88 % (5.9, of the 6.0 that promotion at every
-    episode gives)."""
+    episode gives), under legged_gym's commands (+-1 m/s in x and y: the Go1's)."""
     ceiling = load_script("curriculum_ceiling")
-    env = preset("g1").env
+    env = preset("go1").env
     out = {h: ceiling.episode_outcomes(jax.random.PRNGKey(0), dataclasses.replace(
         env, commands=dataclasses.replace(env.commands, heading=h)), 2000, 1.0) for h in (False, True)}
     assert 0.45 < out[False]["p_up"] < 0.62 and 0.36 < out[False]["p_down"] < 0.52, out

@@ -16,6 +16,11 @@ The step reward's total takes walk-these-ways' exp form, r_pos * exp(r_neg / 0.5
 clip at 0 of the Go1 (`reward_overrides`): under the paper's weights the clip zeroes 97-100 %
 of a G1's step rewards and the plain sum teaches it to fall, while the exp form lengthens its
 episodes and lowers its v_x error (docs/DESIGN.md, "reward scaling"; docs/RESULTS.md).
+
+Its commands are Isaac Lab's rough-terrain G1's (`command_overrides`): forward v_x U(0, 1) m/s,
+no lateral command, the heading steered by the yaw rate. legged_gym's U(+-1) m/s in x and y,
+the Go1's, asks a humanoid for sideways walking at up to 1 m/s in half of its episodes, which
+the curriculum then demotes on every terrain type (docs/DESIGN.md, "commands").
 """
 
 from __future__ import annotations
@@ -63,4 +68,5 @@ G1 = RobotSpec(
     scan_y=_grid(-0.25, 0.25, 6),
     splay_joints=tuple(f"{side}_hip_{j}_joint" for side in ("left", "right") for j in ("roll", "yaw")),
     reward_overrides=(("only_positive_total", False), ("negative_sigma", 0.5)),
+    command_overrides=(("lin_vel_x", (0.0, 1.0)), ("lin_vel_y", (0.0, 0.0))),
 )

@@ -44,6 +44,8 @@ class RobotSpec:
     scan_y: tuple[float, ...]  # height-scan grid, y coordinates [m] in the yaw frame (left)
     # this robot's RewardConfig fields that differ from the defaults (weights, the form of the total)
     reward_overrides: tuple[tuple[str, float | bool], ...] = ()
+    # this robot's CommandConfig fields that differ from the defaults (the command ranges)
+    command_overrides: tuple[tuple[str, tuple[float, float]], ...] = ()
     splay_joints: tuple[str, ...] = ()  # the hip roll / yaw (abduction) joints: the `hip_pos` term's
 
     @property
