@@ -17,7 +17,8 @@ with zero carry, last action and gait phase, and ends after --seconds or at a fa
 gravity z above policy.json's threshold, base lower than its height over the ground, or a
 non-finite state). Per episode: distance (xy displacement of the base from the spawn point),
 forward (along +x), v_x error (mean |v_x - command v_x| over the control steps, base frame),
-fell / fall time; the summary averages them and counts falls. `--robustness` runs the same
+the mean yaw rate and the heading turned [rad] (a policy that drifts in yaw walks arcs: its
+distance falls short of v_x x time), fell / fall time; the summary averages them and counts falls. `--robustness` runs the same
 over perturbed copies of the MJCF (swaqjax/deploy/robustness.py) and writes a table.
 """
 
@@ -47,7 +48,8 @@ from swaqjax.deploy.scenes import DEFAULT_DIFFICULTY, SCENES, Scene, make_scene 
 from swaqjax.robots.spec import ASSETS_DIR  # noqa: E402
 
 SCHEMA = "swaqjax.sim2sim/1"
-STAT_KEYS = ("distance", "forward", "vx_error", "vx_mean", "vy_error", "yaw_rate_error", "time_s")
+STAT_KEYS = ("distance", "forward", "vx_error", "vx_mean", "vy_error", "yaw_rate_error", "yaw_rate_mean", "turned",
+             "time_s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,7 +135,9 @@ class Simulation:
         self.policy.reset()
         command = np.asarray(cfg.command, np.float64)
         last, phase = np.zeros(len(b.joint_names)), 0.0
-        errs = {"vx": 0.0, "vy": 0.0, "wz": 0.0, "vx_sum": 0.0, "n": 0}
+        errs = {"vx": 0.0, "vy": 0.0, "wz": 0.0, "vx_sum": 0.0, "wz_sum": 0.0, "n": 0}
+        yaw = _yaw(base_rotation(d, b.base_body))
+        turned = 0.0  # [rad] the base's heading change, unwrapped step by step
         record_qpos = trace is not None and index == 0
         if record_qpos:
             trace.qpos.append(d.qpos.copy())
@@ -166,7 +170,10 @@ class Simulation:
             errs["vy"] += abs(lin[1] - command[1])
             errs["wz"] += abs(ang[2] - command[2])
             errs["vx_sum"] += lin[0]
+            errs["wz_sum"] += ang[2]
             errs["n"] += 1
+            turned += _wrap(_yaw(rot) - yaw)
+            yaw = _yaw(rot)
             base = d.xpos[b.base_body]
             if fell(self.contract, rot, self.gravity, float(base[2]), float(self.scene.ground(base[:2]))):
                 fall_time = steps * self.dt
@@ -184,6 +191,8 @@ class Simulation:
             "vx_mean": errs["vx_sum"] / counted,
             "vy_error": errs["vy"] / counted,
             "yaw_rate_error": errs["wz"] / counted,
+            "yaw_rate_mean": errs["wz_sum"] / counted,
+            "turned": turned,
         }
 
     def run(self, trace: Trace | None = None) -> dict:
@@ -266,6 +275,15 @@ def view(policy_dir: Path | str, mjcf: Path | str | None, cfg: Sim2SimConfig) ->
 # ----------------------------------------------------------------------------------- CLI
 
 
+def _yaw(rot: np.ndarray) -> float:
+    """[rad] heading of a base rotation matrix (its x axis in the world's xy plane)."""
+    return float(np.arctan2(rot[1, 0], rot[0, 0]))
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
 def _fmt(x: Any, f: str) -> str:
     return "n/a" if x is None else format(x, f)
 
@@ -273,7 +291,8 @@ def _fmt(x: Any, f: str) -> str:
 def format_episode(i: int, e: dict) -> str:
     status = f"fell at {e['fall_time_s']:.2f} s" if e["fell"] else f"walked {e['time_s']:.1f} s"
     return (f"episode {i}: {status}; distance {_fmt(e['distance'], '.2f')} m (forward {_fmt(e['forward'], '.2f')}), "
-            f"v_x {e['vx_mean']:.3f} m/s, v_x error {e['vx_error']:.3f} m/s")
+            f"v_x {e['vx_mean']:.3f} m/s, v_x error {e['vx_error']:.3f} m/s, yaw rate {e['yaw_rate_mean']:+.3f} rad/s "
+            f"(turned {e['turned']:+.2f} rad)")
 
 
 def format_report(report: dict) -> str:
@@ -288,7 +307,9 @@ def format_report(report: dict) -> str:
     lines += [format_episode(i, e) for i, e in enumerate(report["episodes"])]
     lines.append(f"summary: {s['falls']}/{s['episodes']} fell; distance {_fmt(s['distance'], '.2f')} m, forward "
                  f"{_fmt(s['forward'], '.2f')} m, v_x error {_fmt(s['vx_error'], '.3f')} m/s (v_x "
-                 f"{_fmt(s['vx_mean'], '.3f')}), {report['timing']['realtime_factor']:.1f}x real time")
+                 f"{_fmt(s['vx_mean'], '.3f')}), turned {_fmt(s['turned'], '+.2f')} rad (yaw rate "
+                 f"{_fmt(s['yaw_rate_mean'], '+.3f')} rad/s against {report['command'][2]:g}), "
+                 f"{report['timing']['realtime_factor']:.1f}x real time")
     return "\n".join(lines)
 
 

@@ -102,6 +102,25 @@ def test_sim2sim_cli_report(tiny_policy, tmp_path, capsys):
     assert report["summary"]["falls"] == sum(e["fell"] for e in report["episodes"])
 
 
+def test_turned_is_the_heading_change_of_the_base(tiny_policy):
+    """An episode's `turned` is the base's yaw change over the episode (unwrapped: equal to the
+    wrapped end-minus-start difference mod 2 pi), and its mean yaw rate times its duration is
+    close to it (the base stays near upright for 2 s)."""
+    trace = Trace()
+    report = simulate(tiny_policy, cfg=Sim2SimConfig(scene="flat", seconds=2.0, command=(0.3, 0.0, 0.5)), trace=trace)
+    e = report["episodes"][0]
+
+    def yaw(q):  # the free joint's quaternion (w, x, y, z) at qpos[3:7]
+        w, x, y, z = q[3:7]
+        return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    q = trace.arrays()["qpos"]  # the spawn, then after each control step (a fall's step included)
+    change = yaw(q[len(trace.actions)]) - yaw(q[0])
+    assert np.isclose(np.angle(np.exp(1j * (e["turned"] - change))), 0.0, atol=1e-6)
+    assert e["yaw_rate_mean"] * e["time_s"] == pytest.approx(e["turned"], abs=0.05 + 0.1 * abs(e["turned"]))
+    assert report["summary"]["turned"] == pytest.approx(e["turned"])
+
+
 def test_no_jax_in_the_loop():
     code = ("import sys, swaqjax.sim2sim, swaqjax.deploy.robustness, swaqjax.deploy.bundle; "
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'jax', 'jaxlib', 'flax', 'optax', 'orbax'}))")
