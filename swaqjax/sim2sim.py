@@ -18,8 +18,9 @@ gravity z above policy.json's threshold, base lower than its height over the gro
 non-finite state). Per episode: distance (xy displacement of the base from the spawn point),
 forward (along +x), v_x error (mean |v_x - command v_x| over the control steps, base frame),
 the mean yaw rate and the heading turned [rad] (a policy that drifts in yaw walks arcs: its
-distance falls short of v_x x time), fell / fall time; the summary averages them and counts falls. `--robustness` runs the same
-over perturbed copies of the MJCF (swaqjax/deploy/robustness.py) and writes a table.
+distance falls short of v_x x time), fell / fall time; the summary averages them and counts
+falls. `--robustness` runs the same over perturbed copies of the MJCF
+(swaqjax/deploy/robustness.py) and writes a table.
 """
 
 from __future__ import annotations

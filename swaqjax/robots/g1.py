@@ -19,8 +19,9 @@ episodes and lowers its v_x error (docs/DESIGN.md, "reward scaling"; docs/RESULT
 
 Its commands are Isaac Lab's rough-terrain G1's (`command_overrides`): forward v_x U(0, 1) m/s,
 no lateral command, the heading steered by the yaw rate. legged_gym's U(+-1) m/s in x and y,
-the Go1's, asks a humanoid for sideways walking at up to 1 m/s in half of its episodes, which
-the curriculum then demotes on every terrain type (docs/DESIGN.md, "commands").
+the Go1's, asks a humanoid for sideways walking at up to 1 m/s in half of its episodes, and
+the curriculum demotes those more often than the forward ones on every terrain type
+(docs/DESIGN.md, "commands").
 """
 
 from __future__ import annotations
