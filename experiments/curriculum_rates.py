@@ -130,6 +130,11 @@ def command_classes(command: np.ndarray) -> np.ndarray:
     return np.where(np.linalg.norm(v, axis=1) == 0, "standing", out)
 
 
+def move_rates(m: np.ndarray) -> dict:
+    """{p_up, p_down, episodes} of an array of curriculum moves (+1, -1, 0)."""
+    return {"p_up": float(np.mean(m > 0)), "p_down": float(np.mean(m < 0)), "episodes": int(m.size)}
+
+
 def rates_by_command(moves: np.ndarray, classes: np.ndarray, layout, level_list: list[int]) -> dict:
     """{type: {class: {p_up, p_down, episodes}}}: the moves of each type's envs at `level_list`,
     pooled over the levels, by their first command's class (`command_classes`)."""
@@ -140,7 +145,7 @@ def rates_by_command(moves: np.ndarray, classes: np.ndarray, layout, level_list:
         for c in COMMAND_CLASSES:
             m = moves[envs][classes[envs] == c]
             if m.size:
-                out[t][c] = {"p_up": float(np.mean(m > 0)), "p_down": float(np.mean(m < 0)), "episodes": int(m.size)}
+                out[t][c] = move_rates(m)
     return out
 
 
@@ -151,7 +156,7 @@ def rates(moves: np.ndarray, layout, level_list: list[int], num_levels: int) -> 
         per, ups, downs = {}, [], []
         for lv in level_list:
             m = moves[layout.envs_of(t, lv)]
-            per[str(lv)] = {"p_up": float(np.mean(m > 0)), "p_down": float(np.mean(m < 0)), "episodes": int(m.size)}
+            per[str(lv)] = move_rates(m)
             ups.append(per[str(lv)]["p_up"])
             downs.append(per[str(lv)]["p_down"])
         p_up, p_down = float(np.mean(ups)), float(np.mean(downs))

@@ -173,8 +173,8 @@ class Simulation:
             errs["vx_sum"] += lin[0]
             errs["wz_sum"] += ang[2]
             errs["n"] += 1
-            turned += _wrap(_yaw(rot) - yaw)
-            yaw = _yaw(rot)
+            yaw, last_yaw = _yaw(rot), yaw
+            turned += _wrap(yaw - last_yaw)
             base = d.xpos[b.base_body]
             if fell(self.contract, rot, self.gravity, float(base[2]), float(self.scene.ground(base[:2]))):
                 fall_time = steps * self.dt
