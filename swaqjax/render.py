@@ -23,6 +23,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -92,23 +93,35 @@ def _visual_copy(model: Any, size: tuple[int, int]) -> Any:
 
 
 def render_frames(model: Any, qpos: np.ndarray, base_body: int, distance: float,
-                  size: tuple[int, int] = VIDEO_SIZE) -> list[np.ndarray]:
+                  size: tuple[int, int] = VIDEO_SIZE, log: Callable[[str], Any] = lambda s: None,
+                  progress_every_s: float = 20.0) -> list[np.ndarray]:
     """[H, W, 3] uint8 images of the states `qpos` [F, nq] of `model` (a `mujoco.MjModel`), seen
-    by a camera tracking `base_body` from `distance` m (behind-left of the first frame's heading)."""
+    by a camera tracking `base_body` from `distance` m (behind-left of the first frame's heading).
+
+    Logs a progress line (frames done, s per frame, ETA) at most every `progress_every_s` s of
+    wall time, and one when the first frame is done (software GL can take seconds per frame)."""
     import mujoco
 
     qpos = np.asarray(qpos)
     m = _visual_copy(model, size)
     data = mujoco.MjData(m)
     cam = tracking_camera(base_body, distance, qpos[0] if len(qpos) else None)
+    t0 = time.perf_counter()
     renderer = mujoco.Renderer(m, height=size[1], width=size[0])
     try:
         images = []
+        last_log = None
         for q in qpos:
             data.qpos[:] = q
             mujoco.mj_forward(m, data)
             renderer.update_scene(data, camera=cam)
             images.append(renderer.render().copy())
+            now = time.perf_counter()
+            if last_log is None or now - last_log >= progress_every_s:
+                last_log = now
+                per = (now - t0) / len(images)
+                log(f"rendering: frame {len(images)}/{len(qpos)}, {now - t0:.1f} s so far ({per:.2f} s/frame), "
+                    f"ETA {per * (len(qpos) - len(images)):.0f} s")
     finally:
         renderer.close()
     return images
@@ -185,7 +198,7 @@ def render_video(model: Any, qpos: np.ndarray, base_body: int, path: Path | str,
     evaluation being unaffected. Success: {"frames", "fps", "path", "writer"[, "note"]}."""
     info: dict[str, Any] = {"fps": float(fps), "frames": int(np.shape(qpos)[0])}
     try:
-        images = render_frames(model, qpos, base_body, distance, size)
+        images = render_frames(model, qpos, base_body, distance, size, log)
     except Exception as e:  # no OpenGL (headless CPU box), bad driver, ...
         gl = os.environ.get("MUJOCO_GL", "(unset: GLFW)")
         first = str(e).strip().splitlines()[0] if str(e).strip() else ""

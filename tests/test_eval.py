@@ -97,6 +97,8 @@ def test_plots_written(report, run_dir):
 def test_video_rendered_or_clear_error(report):
     video = report["video"]
     assert video["tile"] == "stairs_up:0" and video["frames"] >= 1
+    rows, cols = video["terrain_samples"]  # drawn: the ground around the episode, not the whole grid
+    assert 2 <= rows * cols < 401 * 201  # the smoke preset's grid: 20 m x 40 m at 0.05 m
     if "error" in video:  # no OpenGL here (e.g. MUJOCO_GL unset on a headless box): a message, not a crash
         assert "MUJOCO_GL" in video["error"]
     else:

@@ -13,7 +13,7 @@ import pytest
 
 from swaqjax.config import TERRAIN_TYPES, TerrainConfig
 from swaqjax.terrain import (
-    add_hfield, column_counts, equilibrium_mean_level, generate, height_scan, initial_cols, initial_levels,
+    add_hfield, column_counts, crop, equilibrium_mean_level, generate, height_scan, initial_cols, initial_levels,
     scan_points, spawn_point, terrain_height, to_device, update_levels,
 )
 
@@ -211,6 +211,32 @@ def test_hfield_matches_terrain_height(grid, terrain):
     ours = np.asarray(terrain_height(terrain, jnp.asarray(xy)))
     np.testing.assert_allclose(ray, ours, atol=1e-4)
     assert np.ptp(ours) > 1.0  # the comparison saw real relief
+
+
+def test_crop_keeps_the_ground_where_it_was(grid, terrain):
+    """A cropped grid in MuJoCo (eval's video scene) has the full grid's heights at the same world
+    points, over a window of relief, and is clipped to the grid at its edges."""
+    lo, hi = np.array([3.21, 4.12]), np.array([13.68, 9.87])  # inside: levels 1-3, columns 1-2 (stairs, slopes)
+    part = crop(grid, lo, hi)
+    assert part.heights.shape == (117, 211)  # samples 102-218 (y) x 84-294 (x), both ends included
+    first, last = part.extent
+    assert np.all(first <= lo) and np.all(last >= hi) and np.all(first > lo - grid.resolution)
+    spec = mujoco.MjSpec()
+    add_hfield(spec, part)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    ij = np.random.default_rng(2).integers(1, np.subtract(part.heights.shape, 1), size=(200, 2))  # samples (MuJoCo's
+    xy = part.origin_xy + part.resolution * ij[:, ::-1]  # triangles and our bilinear agree only there)
+    ray = _ray_heights(model, data, xy, top=float(grid.heights.max()) + 1.0)
+    ours = np.asarray(terrain_height(terrain, jnp.asarray(xy)))
+    np.testing.assert_allclose(ray, ours, atol=1e-4)
+    assert np.ptp(ours) > 0.3  # the window holds relief
+    edge = crop(grid, np.array([-50.0, -50.0]), np.array([1.0, 1.0]))
+    np.testing.assert_array_equal(edge.origin_xy, grid.origin_xy)
+    assert edge.heights.shape == (41, 41)
+    with pytest.raises(ValueError, match="misses the grid"):
+        crop(grid, np.array([500.0, 0.0]), np.array([510.0, 1.0]))
 
 
 @pytest.mark.parametrize(

@@ -11,9 +11,12 @@ import numpy as np
 
 from swaqjax import render
 from swaqjax.env import LocomotionEnv
+from swaqjax.env.model import compile_scene
+from swaqjax.terrain import crop
 
 VIDEO_SIZE = render.VIDEO_SIZE  # width, height
 VIDEO_FPS = render.VIDEO_FPS
+VIDEO_MARGIN = 6.0  # [m] of terrain drawn around the episode's path, beyond the camera's distance
 
 
 def plot_success(report: dict, path: Path) -> Path:
@@ -71,6 +74,18 @@ def render_episode(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, pa
     stride = render.frame_stride(env.dt, VIDEO_FPS)
     qpos = frames[: last + 1 : stride]
     distance = 1.2 + 4.0 * env.robot.init_base_height
-    info = render.render_video(env.em.mj_model, qpos, int(env.em.base_body), path, 1.0 / (env.dt * stride),
+    model, window = video_scene(env, qpos, VIDEO_MARGIN + distance)
+    log(f"rendering {len(qpos)} frames of {tile[0]}:{tile[1]} on {window[0]} x {window[1]} terrain samples")
+    info = render.render_video(model, qpos, int(env.em.base_body), path, 1.0 / (env.dt * stride),
                                distance, VIDEO_SIZE, log)
-    return {"tile": f"{tile[0]}:{tile[1]}", **info}
+    return {"tile": f"{tile[0]}:{tile[1]}", "terrain_samples": list(window), **info}
+
+
+def video_scene(env: LocomotionEnv, qpos: np.ndarray, margin: float) -> tuple[object, tuple[int, int]]:
+    """A render-only `mujoco.MjModel` of `env`'s robot on the terrain within `margin` m of the base
+    path of `qpos` [F, nq] (free base first), and its heightfield's (rows, cols). The training
+    terrain is one heightfield of millions of samples, which software GL cannot draw at a frame a
+    second; the crop holds the same ground at the same place, so `qpos` renders as it is."""
+    xy = np.asarray(qpos)[:, :2] if len(qpos) else np.zeros((1, 2))
+    grid = crop(env.grid, xy.min(axis=0) - margin, xy.max(axis=0) + margin)
+    return compile_scene(env.robot, grid, env.cfg.physics), grid.heights.shape

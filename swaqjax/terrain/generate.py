@@ -66,6 +66,22 @@ class TerrainGrid:
         return np.stack([self.origin_xy, last])
 
 
+def crop(grid: TerrainGrid, lo_xy, hi_xy) -> TerrainGrid:
+    """The samples of `grid` within world x, y in [lo_xy, hi_xy] [m] (clipped to the grid; at
+    least 2 x 2 samples), world coordinates unchanged: the same ground at the same place, for a
+    render-only scene (eval's video) that need not carry the whole terrain. The tile fields are
+    `grid`'s (they are world coordinates too). Raises ValueError when the window misses the grid."""
+    nrow, ncol = grid.heights.shape
+    lo = np.floor((np.asarray(lo_xy, np.float64) - grid.origin_xy) / grid.resolution).astype(int)
+    hi = np.ceil((np.asarray(hi_xy, np.float64) - grid.origin_xy) / grid.resolution).astype(int)
+    j0, i0 = np.maximum(lo, 0)
+    j1, i1 = np.minimum(hi, [ncol - 1, nrow - 1])
+    if j1 <= j0 or i1 <= i0:
+        raise ValueError(f"crop: window {list(lo_xy)}..{list(hi_xy)} m misses the grid {grid.extent.tolist()} m")
+    return dataclasses.replace(grid, heights=grid.heights[i0 : i1 + 1, j0 : j1 + 1],
+                               origin_xy=grid.origin_xy + grid.resolution * np.array([j0, i0], np.float64))
+
+
 def column_counts(proportions, num_cols: int) -> np.ndarray:
     """int [len(proportions)]: columns per type, largest-remainder rounding of p * num_cols.
 
