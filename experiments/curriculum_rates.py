@@ -70,10 +70,14 @@ def policy_tiles(policy: Path, levels: str, episodes_per_tile: int, seed: int) -
                        jnp.asarray(lvl), jnp.asarray(col))
 
 
-def tiles_env(t: PolicyTiles, heading: bool, **ranges) -> LocomotionEnv:
+def tiles_env(t: PolicyTiles, heading: bool, pushes: bool = True, **ranges) -> LocomotionEnv:
     """The policy's training env, one env per tile of `t`, its yaw rate steered to headings or drawn;
-    `ranges` (lin_vel_x=(lo, hi), ...) replace the policy's command ranges."""
-    env_cfg = dataclasses.replace(t.cfg.env, num_envs=len(t.layout.rows),
+    `ranges` (lin_vel_x=(lo, hi), ...) replace the policy's command ranges; `pushes` False zeroes
+    the pushes' kicks and forces (the rest of the randomisation stays)."""
+    r = t.cfg.env.randomization
+    if not pushes:
+        r = dataclasses.replace(r, push_force=0.0, push_lin_vel=0.0, push_ang_vel=0.0)
+    env_cfg = dataclasses.replace(t.cfg.env, num_envs=len(t.layout.rows), randomization=r,
                                   commands=dataclasses.replace(t.cfg.env.commands, heading=heading, **ranges))
     return LocomotionEnv(t.robot, env_cfg, grid=t.grid)
 

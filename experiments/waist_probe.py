@@ -1,6 +1,6 @@
 """What a G1 policy's waist does for its heading: plain-MuJoCo episodes with its waist action scaled.
 
-    python experiments/waist_probe.py --policy results/g1/g1_swaq_h0 [--scales 1 0] [--scene flat]
+    python experiments/waist_probe.py --policy results/g1/g1_swaq_f0 [--scales 1 0] [--scene flat]
         [--command 0.5 0 0] [--seconds 20] [--episodes 3] [--json out.json]
 
 Runs `swaqjax.sim2sim` episodes of a policy folder with the network's `waist_yaw_joint` action

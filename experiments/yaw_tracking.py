@@ -1,7 +1,8 @@
 """Does a policy follow its yaw-rate command? The base's yaw rate against the command, per env.
 
     python experiments/yaw_tracking.py --policy policies/g1_swaq [--levels 0,1] [--episodes-per-tile 12]
-        [--stochastic [--max-action-std X] [--noise-free waist ankle ...]] [--seconds 9] [--json out.json]
+        [--stochastic [--max-action-std X] [--noise-free waist ankle ...]] [--seconds 9] [--no-pushes]
+        [--json out.json]
 
 The policy walks the TRAINING command distribution with drawn yaw rates (env.commands.heading
 false: one command per env for the first 10 s), randomisation and pushes on, on every terrain
@@ -82,11 +83,12 @@ def main(argv=None) -> int:
                    "(substrings of their names, e.g. waist ankle) drawn without noise")
     p.add_argument("--seconds", type=float, default=9.0, help="< env.commands.resample_s: one command per env")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-pushes", action="store_true", help="zero the pushes' kicks and forces")
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
 
     t = CR.policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
-    env, robot = CR.tiles_env(t, heading=False), t.robot
+    env, robot = CR.tiles_env(t, heading=False, pushes=not args.no_pushes), t.robot
     sample = action_sample(args.stochastic, args.max_action_std)
     mask = noise_mask(robot.joint_names, args.noise_free)
     steps = int(round(args.seconds / env.dt))
@@ -95,7 +97,7 @@ def main(argv=None) -> int:
     out = summarize(c, wz, alive, int(round(1.0 / env.dt)), period, t.cfg.env.rewards.tracking_sigma)
     out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
                actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds,
-               noise_free=[j for j, m in zip(robot.joint_names, mask) if m == 0])
+               noise_free=[j for j, m in zip(robot.joint_names, mask) if m == 0], pushes=not args.no_pushes)
     quiet = f", no noise on {', '.join(out['noise_free'])}" if out["noise_free"] else ""
     print(f"{out['actions']} actions{quiet}, {out['envs']} envs: mean yaw rate = {out['slope']:.3f} x command "
           f"{out['intercept']:+.3f} rad/s (correlation {out['correlation']:.3f}); oscillation std "
