@@ -251,7 +251,7 @@ def _check_rewards(r: RewardConfig) -> None:
     _require(r.negative_sigma >= 0, "env.rewards.negative_sigma", ">= 0 (0: off)", r.negative_sigma)
     _require(not (r.negative_sigma > 0 and r.only_positive_total), "env.rewards.negative_sigma",
              "0 while env.rewards.only_positive_total is true (the exp form replaces the clip: for the "
-             "clip set env.rewards.negative_sigma=0, the G1's default being the exp form; for the exp form "
+             "clip set env.rewards.negative_sigma=0, the default being the exp form; for the exp form "
              "env.rewards.only_positive_total=false)", r.negative_sigma)
     _require(r.base_height_target >= 0, "env.rewards.base_height_target", ">= 0 m (0: the robot's standing height)",
              r.base_height_target)

@@ -106,14 +106,16 @@ class RewardConfig:
     base_height_target: float = 0.0  # [m] base over the terrain under it; 0: the robot's standing height
     soft_joint_limit: float = 0.9  # fraction of the joint range that is free
     stumble_ratio: float = 5.0  # |F_xy| > ratio * |F_z| is a stumble
-    # legged_gym's only_positive_rewards: clip the sum (bar termination) at 0. The Go1's form; the
-    # G1's preset is the exp form below at sigma 0.5 (`RobotSpec.reward_overrides`, docs/DESIGN.md)
-    only_positive_total: bool = True
-    # > 0: instead of the clip, walk-these-ways' `only_positive_rewards_ji22_style` (Ji et al. 2022):
-    # the step reward (bar termination) is r_pos * exp(r_neg / negative_sigma), r_pos / r_neg the sums
-    # of the positive- / negative-weight terms (x dt); walk-these-ways uses sigma_rew_neg = 0.02 at
-    # dt = 0.02 s. Needs only_positive_total = false. 0: off.
-    negative_sigma: float = 0.0  # [reward per step]
+    # The form of the total (bar termination), docs/DESIGN.md "reward scaling". By default, for both
+    # robots, walk-these-ways' `only_positive_rewards_ji22_style` (Ji et al. 2022): r_pos *
+    # exp(r_neg / negative_sigma), r_pos / r_neg the sums of the positive- / negative-weight terms
+    # (x dt; walk-these-ways' own sigma_rew_neg is 0.02 at dt = 0.02 s). Under legged_gym's clip at 0
+    # (only_positive_total = true, negative_sigma = 0) neither robot learns under the paper's
+    # weights: 97-100 % of the G1's and 99-100 % of the Go1's step rewards are 0 and the action std
+    # runs away (GPU, docs/RESULTS.md). negative_sigma 0 with the clip off: the paper's plain sum.
+    # Runs saved before a field existed read what they trained with (ABSENT).
+    only_positive_total: bool = dataclasses.field(default=False, metadata={ABSENT: True})
+    negative_sigma: float = dataclasses.field(default=0.5, metadata={ABSENT: 0.0})  # [reward per step]
 
     def weights(self) -> dict[str, float]:
         """Term name -> weight: the paper's table order, then the extra terms (`ALL_REWARD_TERMS`)."""

@@ -78,12 +78,14 @@ def test_config_errors_name_the_field_and_what_it_takes():
     rand = dataclasses.replace(cfg.env.randomization, friction=(0.5,))
     with pytest.raises(ValueError, match=r"env\.randomization\.friction = \(0\.5,\) is invalid: must be two "):
         C.validate(dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, randomization=rand)))
+    clip = ["env.rewards.only_positive_total=true", "env.rewards.negative_sigma=0"]
     with pytest.raises(ValueError, match=r"negative_sigma = 0\.02 is invalid: .*only_positive_total=false\)"):
-        C.validate(C.apply_overrides(cfg, ["env.rewards.negative_sigma=0.02"]))  # the exp form replaces the clip
-    with pytest.raises(ValueError, match=r"negative_sigma = 0\.5 is invalid: .*for the clip set env\.rewards\.negative_sigma=0"):
-        C.validate(C.apply_overrides(C.preset("g1"), ["env.rewards.only_positive_total=true"]))  # the G1 asked for the clip
-    assert C.validate(C.apply_overrides(cfg, ["env.rewards.only_positive_total=false", "env.rewards.negative_sigma=0.02"])) \
-        .env.rewards.negative_sigma == 0.02
+        C.validate(C.apply_overrides(cfg, clip + ["env.rewards.negative_sigma=0.02"]))  # the exp form replaces the clip
+    for robot in ("go1", "g1"):  # asking for the clip alone: the message says to zero sigma
+        with pytest.raises(ValueError, match=r"negative_sigma = 0\.5 is invalid: .*for the clip set env\.rewards\.negative_sigma=0"):
+            C.validate(C.apply_overrides(C.preset(robot), ["env.rewards.only_positive_total=true"]))
+    assert C.validate(C.apply_overrides(cfg, clip)).env.rewards.only_positive_total
+    assert C.validate(C.apply_overrides(cfg, ["env.rewards.negative_sigma=0.02"])).env.rewards.negative_sigma == 0.02
     data = C.to_dict(cfg)
     data["env"]["num_envs"] = "4096"
     with pytest.raises(ValueError, match="env.num_envs = '4096' is invalid: must be a whole number"):

@@ -25,7 +25,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from swaqjax.config import ALL_REWARD_TERMS, REWARD_TERMS, TERRAIN_TYPES, RewardConfig, apply_overrides, preset, validate
+from swaqjax.config import (
+    ALL_REWARD_TERMS, REWARD_TERMS, TERRAIN_TYPES, RewardConfig, TrainConfig, apply_overrides, from_dict, preset, to_dict,
+    validate,
+)
 from swaqjax.env import commands as cmd
 from swaqjax.env import randomize as dr
 from swaqjax.env.backend import warp_status
@@ -390,7 +393,7 @@ def test_target_of_a_reset_env_is_its_pre_reset_transition(sim):
 # ====================================================================================== 6. rewards
 NJ, NF = 12, 4
 P = RewardConfig()  # term values do not depend on the clip; totals use CLIPPED / UNCLIPPED explicitly
-CLIPPED, UNCLIPPED = (dataclasses.replace(P, only_positive_total=v) for v in (True, False))
+CLIPPED, UNCLIPPED = (dataclasses.replace(P, only_positive_total=v, negative_sigma=0.0) for v in (True, False))
 EXP_NEG = dataclasses.replace(P, only_positive_total=False, negative_sigma=0.02)  # walk-these-ways' ji22 form
 STANCE, SWING = 0, 2  # desired contact (1, 1, 0, 0): feet 0, 1 in stance, 2, 3 in swing
 
@@ -854,23 +857,37 @@ def test_alive_only_profile_rewards_survival_alone():
         assert not r.only_positive_total and r.negative_sigma == 0
 
 
-def test_each_robot_takes_its_measured_form_of_the_total_by_default():
-    """The G1's step reward is r_pos * exp(r_neg / 0.5) by default (under the clip 97-100 % of its
-    steps paid 0, the plain sum taught it to fall: docs/DESIGN.md, "reward scaling"); the Go1 keeps
-    legged_gym's clip, under which it learned on a GPU. Checked on the reward each preset computes
-    for the same terms, penalties outweighing tracking: 0 under the clip, a positive share under exp."""
+def test_each_robot_takes_the_exp_form_of_the_total_by_default():
+    """Both robots' step reward is r_pos * exp(r_neg / 0.5) by default: under legged_gym's clip
+    97-100 % of the G1's and 99-100 % of the Go1's steps paid 0 on a GPU and their action std ran
+    away, and the plain sum taught the G1 to fall (docs/DESIGN.md, "reward scaling"). Checked on the
+    reward each preset computes for the same terms, penalties outweighing tracking: a positive
+    share of the tracking reward, where the clip (asked for explicitly) pays 0."""
     terms = {k: jnp.float32(0.0) for k in ALL_REWARD_TERMS} | {
         "tracking_lin_vel": jnp.float32(0.5), "feet_distance": jnp.float32(0.1), "joint_acc": jnp.float32(2e6)}
     dt = 0.02
-    g1, go1 = (preset(robot).env.rewards for robot in ("g1", "go1"))
     for robot in ("g1", "go1"):
-        validate(preset(robot))
-    pos = g1.tracking_lin_vel * 0.5 * dt
-    neg = (g1.feet_distance * 0.1 + g1.joint_acc * 2e6) * dt
-    assert pos + neg < 0 < pos
-    assert float(total_reward(terms, g1, dt)[0]) == pytest.approx(pos * math.exp(neg / 0.5), rel=1e-5)
-    assert float(total_reward(terms, go1, dt)[0]) == 0.0
-    assert (g1.only_positive_total, g1.negative_sigma, go1.only_positive_total, go1.negative_sigma) == (False, 0.5, True, 0.0)
+        cfg = validate(preset(robot))
+        r = cfg.env.rewards
+        assert (r.only_positive_total, r.negative_sigma) == (False, 0.5), robot
+        pos = r.tracking_lin_vel * 0.5 * dt
+        neg = (r.feet_distance * 0.1 + r.joint_acc * 2e6) * dt
+        assert pos + neg < 0 < pos
+        assert float(total_reward(terms, r, dt)[0]) == pytest.approx(pos * math.exp(neg / 0.5), rel=1e-5), robot
+        clip = validate(apply_overrides(cfg, ["env.rewards.only_positive_total=true", "env.rewards.negative_sigma=0"]))
+        assert float(total_reward(terms, clip.env.rewards, dt)[0]) == 0.0, robot
+
+
+def test_a_config_saved_before_the_exp_form_reads_its_own_form():
+    """A config.json written before `negative_sigma` existed (the clip was every run's form then)
+    reads the clip, not today's default, so that an old run resumes under what it trained with."""
+    data = to_dict(preset("go1"))
+    del data["env"]["rewards"]["negative_sigma"]
+    data["env"]["rewards"]["only_positive_total"] = True
+    old = validate(from_dict(TrainConfig, data)).env.rewards
+    assert (old.only_positive_total, old.negative_sigma) == (True, 0.0)
+    del data["env"]["rewards"]["only_positive_total"]
+    assert from_dict(TrainConfig, data).env.rewards.only_positive_total is True
 
 
 @pytest.mark.skipif(warp_status()[0], reason="warp-lang is installed: tests/test_warp.py runs the env on MJX-Warp")

@@ -12,8 +12,8 @@ x = 0.125 in the ankle-roll frame, y = +-0.0275); the foot site is at the sole c
 its bottom face (0.035 m below the ankle-roll joint), so a flat foot in contact has its site
 at ground height.
 
-The step reward's total takes walk-these-ways' exp form, r_pos * exp(r_neg / 0.5), not the
-clip at 0 of the Go1 (`reward_overrides`): under the paper's weights the clip zeroes 97-100 %
+The step reward's total takes walk-these-ways' exp form, r_pos * exp(r_neg / 0.5), as every
+robot's (`RewardConfig`'s default): under the paper's weights legged_gym's clip zeroes 97-100 %
 of a G1's step rewards and the plain sum teaches it to fall, while the exp form lengthens its
 episodes and lowers its v_x error (docs/DESIGN.md, "reward scaling"; docs/RESULTS.md).
 
@@ -68,6 +68,5 @@ G1 = RobotSpec(
     scan_x=_grid(-0.4, 0.4, 9),
     scan_y=_grid(-0.25, 0.25, 6),
     splay_joints=tuple(f"{side}_hip_{j}_joint" for side in ("left", "right") for j in ("roll", "yaw")),
-    reward_overrides=(("only_positive_total", False), ("negative_sigma", 0.5)),
     command_overrides=(("lin_vel_x", (0.0, 1.0)), ("lin_vel_y", (0.0, 0.0))),
 )

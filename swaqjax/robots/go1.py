@@ -14,6 +14,12 @@ How the paper's biped-flavoured reward terms read on a quadruped:
   robot weighs ~128 N);
 * `feet_flat_orientation` is meaningless for point feet: its weight is 0 (`reward_overrides`).
 
+The total takes walk-these-ways' exp form at sigma 0.5, as the G1's (`RewardConfig`'s default).
+Under legged_gym's clip at 0 the Go1 learned while `feet_distance` cost nothing at its default
+stance (2026-12-15); with the two-sided kernel it is the largest penalty once the actions are
+noisy, 99-100 % of the step rewards are clipped and the action std runs from 1 to 30 in 1040
+iterations (docs/RESULTS.md, twentieth session).
+
 Foot geoms are the URDF's foot spheres (radius 0.02 m); the foot sites sit at the sphere
 centres, so a foot in contact has its site 0.02 m above the ground.
 """
