@@ -1,6 +1,6 @@
 """How high a policy lifts its feet, in native MuJoCo (sim2sim's loop, flat ground by default):
 
-    python experiments/swing_clearance.py --policy results/g1/g1_swaq_s0 [--policy policies/g1_swaq]
+    python experiments/swing_clearance.py --policy policies/g1_swaq [--policy results/g1/g1_swaq_f0]
         [--scene flat] [--seconds 10] [--episodes 3]
 
 For each foot site (the sole centre, `robot.feet_sites`) it records the height above the ground
