@@ -42,7 +42,7 @@ N = 8  # envs of every batched call (one compiled shape)
 HALF = N // 2
 UPSIDE_DOWN = (0.0, 1.0, 0.0, 0.0)  # quaternion (w, x, y, z): 180 deg about x
 STEP_TRACES: list[int] = []  # one entry per trace of the module's jitted step
-CLIP = True  # env.rewards.only_positive_total of the module's env, set here rather than taken from the default
+CLIP = True  # the module's env takes legged_gym's clip (negative_sigma 0), set here rather than taken from the default
 
 
 # ====================================================================================== fixtures
@@ -51,7 +51,8 @@ class Sim:
 
     def __init__(self):
         cfg = preset("go1", name="smoke").env
-        self.cfg = dataclasses.replace(cfg, rewards=dataclasses.replace(cfg.rewards, only_positive_total=CLIP))
+        self.cfg = dataclasses.replace(cfg, rewards=dataclasses.replace(cfg.rewards, only_positive_total=CLIP,
+                                                                         negative_sigma=0.0))
         self.robot = get_robot("go1")
         self.env = LocomotionEnv(self.robot, self.cfg)
         self.nj = self.robot.num_joints

@@ -251,7 +251,7 @@ def test_video_of_episode_0(tiny_policy, tmp_path, monkeypatch):
 
     seen = {}
 
-    def fake_frames(model, qpos, base_body, distance, size=render.VIDEO_SIZE):
+    def fake_frames(model, qpos, base_body, distance, size=render.VIDEO_SIZE, log=None):
         seen.update(n=len(qpos), base=base_body, nq=qpos.shape[1], model=model)
         return [np.zeros((4, 6, 3), np.uint8)] * len(qpos)
 
