@@ -83,9 +83,9 @@ def render_episode(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, pa
 
 def video_scene(env: LocomotionEnv, qpos: np.ndarray, margin: float) -> tuple[object, tuple[int, int]]:
     """A render-only `mujoco.MjModel` of `env`'s robot on the terrain within `margin` m of the base
-    path of `qpos` [F, nq] (free base first), and its heightfield's (rows, cols). The training
+    path of `qpos` [F >= 1, nq] (free base first), and its heightfield's (rows, cols). The training
     terrain is one heightfield of millions of samples, which software GL cannot draw at a frame a
     second; the crop holds the same ground at the same place, so `qpos` renders as it is."""
-    xy = np.asarray(qpos)[:, :2] if len(qpos) else np.zeros((1, 2))
+    xy = np.asarray(qpos)[:, :2]
     grid = crop(env.grid, xy.min(axis=0) - margin, xy.max(axis=0) + margin)
     return compile_scene(env.robot, grid, env.cfg.physics), grid.heights.shape
