@@ -308,9 +308,11 @@ class PPOConfig:
     entropy_coef: float = 0.01
     # upper bound on the actor's action std [action units], 0: none (rsl_rl's). After every
     # optimiser step each joint's log_std is projected to <= log(max_action_std), so the entropy
-    # bonus cannot push a joint whose noise the torque limits saturate (the G1's ankles) without end;
-    # the policy gradient still lowers it (docs/DESIGN.md, "choices the paper leaves open")
-    max_action_std: float = 0.0
+    # bonus cannot push a joint whose noise the torque limits saturate (the G1's ankles, the Go1's
+    # hind calves) without end, and the deployed mean stays the behaviour training optimised; the
+    # policy gradient still lowers it (docs/DESIGN.md, "choices the paper leaves open"). Runs
+    # saved before the field existed trained without a bound (ABSENT).
+    max_action_std: float = dataclasses.field(default=1.0, metadata={ABSENT: 0.0})
     learning_rate: float = 1e-3
     schedule: str = "adaptive"  # "adaptive" (rsl_rl KL rule) or "fixed"
     desired_kl: float = 0.01

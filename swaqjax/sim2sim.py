@@ -49,6 +49,7 @@ from swaqjax.deploy.scenes import DEFAULT_DIFFICULTY, SCENES, Scene, make_scene 
 from swaqjax.robots.spec import ASSETS_DIR  # noqa: E402
 
 SCHEMA = "swaqjax.sim2sim/1"
+SATURATED_SHARE = 0.5  # a joint whose deployed action is beyond its clip more often than this is reported
 STAT_KEYS = ("distance", "forward", "vx_error", "vx_mean", "vy_error", "yaw_rate_error", "yaw_rate_mean", "turned",
              "time_s")
 
@@ -143,6 +144,7 @@ class Simulation:
         if record_qpos:
             trace.qpos.append(d.qpos.copy())
         steps, fall_time = 0, None
+        clipped = np.zeros(len(b.joint_names))  # control steps with |action| beyond the clip, per joint
         for k in range(self.steps):
             obs = self.builder(d, command, last, phase, self.scene.ground)
             action = self.policy.step(obs)
@@ -155,6 +157,7 @@ class Simulation:
                 R.control(b, d, q_star)
                 mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)
+            clipped += np.abs(action) > b.action_clip
             last = np.clip(action, -b.action_clip, b.action_clip)
             phase = (phase + self.phase_step) % 1.0
             steps += 1
@@ -194,6 +197,7 @@ class Simulation:
             "yaw_rate_error": errs["wz"] / counted,
             "yaw_rate_mean": errs["wz_sum"] / counted,
             "turned": turned,
+            "action_clipped_share": [float(x) for x in clipped / max(steps, 1)],
         }
 
     def run(self, trace: Trace | None = None) -> dict:
@@ -228,7 +232,22 @@ def summarize(episodes: Sequence[dict]) -> dict:
     for k in STAT_KEYS:
         vals = [e[k] for e in episodes if e[k] is not None]
         out[k] = float(np.mean(vals)) if vals else None
+    shares = [e["action_clipped_share"] for e in episodes if "action_clipped_share" in e]
+    out["action_clipped_share"] = np.mean(shares, axis=0).tolist() if shares else None
     return out
+
+
+def saturated_joints(report: dict, above: float = SATURATED_SHARE) -> dict[str, float]:
+    """Joints whose deployed action lies beyond policy.json's clip in more than `above` of the
+    control steps (summary over episodes): {joint name: share}. Such a joint is held at one end of
+    its range whatever the observation, a sign that training's std ran off there (the mean drifts
+    past the clip where every draw is clipped anyway) and the deployed mean is not what training
+    rewarded."""
+    shares = report["summary"].get("action_clipped_share")
+    if not shares:
+        return {}
+    names = list(report["binding"]["actuators_found"])  # the joints in action order
+    return {n: float(x) for n, x in zip(names, shares) if x > above}
 
 
 def simulate(policy_dir: Path | str, mjcf: Path | str | None = None, cfg: Sim2SimConfig = Sim2SimConfig(),
@@ -311,6 +330,12 @@ def format_report(report: dict) -> str:
                  f"{_fmt(s['vx_mean'], '.3f')}), turned {_fmt(s['turned'], '+.2f')} rad (yaw rate "
                  f"{_fmt(s['yaw_rate_mean'], '+.3f')} rad/s against {report['command'][2]:g}), "
                  f"{report['timing']['realtime_factor']:.1f}x real time")
+    stuck = saturated_joints(report)
+    if stuck:
+        lines.append("warning: the action is beyond its clip (" + f"{report['binding']['action_clip']:g}" + ") in "
+                     + ", ".join(f"{n} {x:.0%}" for n, x in sorted(stuck.items(), key=lambda kv: -kv[1]))
+                     + " of the control steps: those joints sit at one end of their range. Training's action std "
+                     "probably ran off there (read policy/action_std/* of the run; ppo.max_action_std bounds it)")
     return "\n".join(lines)
 
 

@@ -35,6 +35,7 @@ T_STEPS, N_ENVS = 8, 16
 OVERRIDES = [
     f"env.num_envs={N_ENVS}", f"ppo.num_steps={T_STEPS}", "ppo.num_epochs=2", "ppo.num_minibatches=2",
     "ppo.schedule=fixed", "ppo.gamma=0.9", "ppo.gae_lambda=0.5",
+    "ppo.max_action_std=0",  # the unbounded learner: test 3's entropy climb, and the cap test's reference
     "network.lstm_size=16", "network.trunk_size=16", "network.head_sizes=(16,)", "network.decoder_sizes=(16,)",
     "network.critic_lstm_size=16", "network.critic_sizes=(16,)",
 ]
@@ -222,6 +223,17 @@ def test_max_action_std_caps_the_entropy_climb_and_leaves_lower_joints_to_the_gr
     np.testing.assert_allclose(capped[1:], math.log(cap), rtol=0, atol=1e-6)
     assert capped[0] > -0.5 + 0.5 * LR
     np.testing.assert_allclose(capped[0], free[0], rtol=0, atol=1e-6)
+
+
+def test_the_std_bound_is_on_by_default_and_off_for_runs_saved_before_it_existed():
+    """Both robots train with each joint's std <= 1 (the Go1's hind calves climbed to 7.7 without
+    it, and its deployed mean stopped being the gait training rewarded: docs/RESULTS.md,
+    twenty-first session); a config.json written before the field existed resumes unbounded."""
+    for robot in ("go1", "g1"):
+        assert C.preset(robot).ppo.max_action_std == 1.0
+    data = C.to_dict(C.preset("go1"))
+    del data["ppo"]["max_action_std"]
+    assert C.validate(C.from_dict(C.TrainConfig, data)).ppo.max_action_std == 0.0
 
 
 def test_cap_action_std_is_off_at_zero_and_projects_only_the_actor_log_std():

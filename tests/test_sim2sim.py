@@ -121,6 +121,35 @@ def test_turned_is_the_heading_change_of_the_base(tiny_policy):
     assert report["summary"]["turned"] == pytest.approx(e["turned"])
 
 
+def test_actions_beyond_the_clip_are_counted_per_joint_and_warned_of(tiny_policy):
+    """The share of control steps whose action lies beyond policy.json's clip, per joint in action
+    order (what the Go1's hind calves and the G1's ankles showed after their std ran off); a joint
+    above half of the steps is named in the report's warning, one at exactly half is not."""
+    from swaqjax.sim2sim import Simulation, format_report, saturated_joints
+
+    sim = Simulation(tiny_policy, None, Sim2SimConfig(scene="flat", seconds=0.4))
+    clip, step, calls = sim.binding.action_clip, sim.policy.step, {"n": 0}
+
+    def pushed(obs):  # joint 2 always past the clip, joint 5 on every other step, the rest as they are
+        a = np.array(step(obs))
+        a[2] = 3 * clip
+        a[5] = -3 * clip if calls["n"] % 2 == 0 else 0.0
+        calls["n"] += 1
+        return a
+
+    sim.policy.step = pushed
+    report = sim.run()
+    (e,) = report["episodes"]
+    share = np.asarray(e["action_clipped_share"])
+    assert share.shape == (len(sim.binding.joint_names),) and e["time_s"] == pytest.approx(0.4)
+    assert share[2] == 1.0 and share[5] == pytest.approx(0.5)
+    assert np.all(np.delete(share, [2, 5]) == 0.0), share  # the tiny policy's own actions stay inside
+    names = sim.binding.joint_names
+    assert saturated_joints(report) == {names[2]: 1.0}
+    warning = format_report(report).splitlines()[-1]
+    assert warning.startswith("warning:") and names[2] in warning and names[5] not in warning
+
+
 def test_no_jax_in_the_loop():
     code = ("import sys, swaqjax.sim2sim, swaqjax.deploy.robustness, swaqjax.deploy.bundle; "
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'jax', 'jaxlib', 'flax', 'optax', 'orbax'}))")

@@ -63,7 +63,7 @@ class Binding:
 
     def describe(self) -> dict:
         return {"mode": self.mode, "actuators_found": dict(zip(self.joint_names, self.found)),
-                "timestep": self.timestep, "substeps": self.substeps,
+                "timestep": self.timestep, "substeps": self.substeps, "action_clip": float(self.action_clip),
                 "other_actuators": list(self.other_actuators), "passive_joints": list(self.passive_joints)}
 
 
