@@ -156,10 +156,28 @@ def _style(ax, title: str, ylabel: str | None = None, log: bool = False) -> None
     ax.grid(True, alpha=0.3)
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path | str, dpi: float | None = None) -> Path:
+    """Write `fig` to `path` (its folder made). A PNG is stored with a 256-colour palette: the
+    figures are lines, text and colour maps, which look the same in it, at a third of the bytes
+    (figures are committed as evidence, and the repository travels to the GPU machine whole)."""
+    import io
+
+    from PIL import Image
+
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
+    if path.suffix.lower() != ".png":
+        fig.savefig(path, dpi=dpi)
+        return path
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    rgb = Image.open(buf).convert("RGB")
+    rgb.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(path, optimize=True)
     return path
+
+
+def _save(fig, path: Path) -> Path:
+    return save_figure(fig, path, _DPI)
 
 
 def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> dict:

@@ -461,6 +461,35 @@ def _synthetic_metrics(path: Path, n: int = 150, seed: int = 0, drop=()) -> Path
     return path
 
 
+def test_a_saved_figure_is_a_palette_png_that_looks_like_the_plain_one(tmp_path):
+    """save_figure stores a PNG with a 256-colour palette (a third of the bytes of a committed
+    figure): every pixel within a few levels of matplotlib's own RGB render, lines, text and a
+    colour map alike; another format is written by matplotlib as it is."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(6, 3))
+    x = np.linspace(0, 10, 400)
+    for k in range(6):
+        a.plot(x, np.sin(x + k), label=f"run {k}")
+    a.legend(fontsize=6)
+    b.imshow(np.outer(np.linspace(0, 1, 50), np.linspace(1, 0, 80)), cmap="viridis")
+    saved = P.save_figure(fig, tmp_path / "sub" / "fig.png", dpi=80)
+    fig.savefig(tmp_path / "plain.png", dpi=80)
+    assert P.save_figure(fig, tmp_path / "fig.pdf").read_bytes()[:4] == b"%PDF"
+    plt.close(fig)
+    img = Image.open(saved)
+    assert img.mode == "P" and saved.stat().st_size < (tmp_path / "plain.png").stat().st_size
+    ours = np.asarray(img.convert("RGB"), np.float64)
+    plain = np.asarray(Image.open(tmp_path / "plain.png").convert("RGB"), np.float64)
+    assert ours.shape == plain.shape
+    err = np.abs(ours - plain)
+    assert err.mean() < 1.0 and np.percentile(err, 99.9) < 24, (err.mean(), np.percentile(err, 99.9))
+
+
 def test_plot_training_curves(tmp_path):
     mpath = _synthetic_metrics(tmp_path / "metrics.jsonl")
     paths = P.plot_training_curves(mpath, tmp_path / "plots", title="go1 swaq", smooth=10)

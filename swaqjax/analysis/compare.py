@@ -17,6 +17,7 @@ import numpy as np
 
 from swaqjax.analysis.probes import SCHEMA as PROBES_SCHEMA
 from swaqjax.analysis.targets import ROBOT_TARGETS, TERRAIN_TARGETS
+from swaqjax.plots import save_figure
 
 
 def load_probes(run_dir: Path | str) -> dict:
@@ -66,9 +67,7 @@ def plot_compare(reports: Sequence[dict], path: Path) -> Path:
     ax.set_ylabel("held-out R² at the action layer (clipped at −0.2)", fontsize=8)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("ridge probes of the layer before the action, per run", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save_figure(fig, path)
 
 
 def _colors(n: int) -> list:

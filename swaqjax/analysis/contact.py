@@ -25,6 +25,7 @@ import numpy as np
 
 from swaqjax.analysis.collect import Recording, Session, require_groups
 from swaqjax.analysis.targets import Layout, forward_grade, scan_grid, scan_rmse, split_groups
+from swaqjax.plots import save_figure
 
 SCHEMA = "swaqjax.analysis.contact/1"
 DEFAULT_FORCE_FRACTION = 0.3  # of the robot's weight
@@ -154,9 +155,7 @@ def plot_contact(report: dict, cut: dict, session: Session, path: Path) -> Path:
         _grades(c, w, np.asarray(mean["grade_true"], float), np.asarray(mean["grade_recon"], float),
                 np.asarray(mean["rmse"], float), f"mean of {len(report['events'])} event(s)")
         _maps(bottom, w, cut["scan_true"][0], cut["scan_recon"][0], session.layout)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save_figure(fig, path)
 
 
 def _first_event(report: dict) -> str:

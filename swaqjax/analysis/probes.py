@@ -27,6 +27,7 @@ import numpy as np
 from swaqjax.analysis import ridge
 from swaqjax.analysis.collect import Recording, Session
 from swaqjax.analysis.targets import ROBOT_TARGETS, TERRAIN_TARGETS, probe_targets, split_groups
+from swaqjax.plots import save_figure
 
 SCHEMA = "swaqjax.analysis.probes/1"
 KINDS = ("ground_truth", "reconstructed")
@@ -134,9 +135,7 @@ def plot_probes(report: dict, path: Path) -> Path:
     fig.suptitle(f"held-out ridge-probe R² by layer: {report['robot']} / {report['method']} @ {report['checkpoint']}"
                  f" ({len(report['split']['test_envs'])} test envs, {report['split']['samples_test']} steps)",
                  fontsize=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save_figure(fig, path)
 
 
 def _heat(ax, table, names, layers, title) -> None:

@@ -26,6 +26,7 @@ import numpy as np
 
 from swaqjax.analysis.collect import SEGMENT, Recording, Session, imagine, pick_episode, require_groups
 from swaqjax.analysis.targets import probe_targets, split_groups
+from swaqjax.plots import save_figure
 
 SCHEMA = "swaqjax.analysis.rollout/1"
 HORIZON = SEGMENT  # steps
@@ -157,9 +158,7 @@ def plot_rollout(report: dict, example: dict | None, path: Path, session: Sessio
         ax.set_visible(False)
     fig.suptitle(f"decoder-actor rollout, {HORIZON} steps: {session.title}, windows from {len(report['starts'])} "
                  "start(s)", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save_figure(fig, path)
 
 
 def per_type_windows(report: dict, type_name: str) -> str:

@@ -24,6 +24,7 @@ import numpy as np
 
 from swaqjax.analysis.collect import Recording, Session, episode_length, pick_episode, require_groups
 from swaqjax.analysis.targets import Layout, forward_profile, scan_grid, scan_rmse, split_groups
+from swaqjax.plots import save_figure
 
 SCHEMA = "swaqjax.analysis.terrain/1"
 TRAJECTORIES = ("stairs_up", "stairs_down")
@@ -113,6 +114,4 @@ def plot_trajectory(target: np.ndarray, recon: np.ndarray, err: dict, layout: La
             ax.set_ylabel("height − base [m]", fontsize=8)
             ax.legend(fontsize=7, loc="lower left")
     fig.suptitle(f"terrain reconstruction, {what}: {run}", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save_figure(fig, path)

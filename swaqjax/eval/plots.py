@@ -13,6 +13,7 @@ from swaqjax import render
 from swaqjax.env import LocomotionEnv
 from swaqjax.env.model import compile_scene
 from swaqjax.terrain import crop
+from swaqjax.plots import save_figure
 
 VIDEO_SIZE = render.VIDEO_SIZE  # width, height
 VIDEO_FPS = render.VIDEO_FPS
@@ -43,9 +44,7 @@ def plot_success(report: dict, path: Path) -> Path:
     ax.set_title(f"success rate, {report['robot']} / {report['method']} @ {report['checkpoint']}\n"
                  f"v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episode(s) per tile", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.05)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save_figure(fig, path)
 
 
 def write_plots(report: dict, run_dir: Path | None, out_dir: Path, log) -> list[str]:

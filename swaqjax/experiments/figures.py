@@ -17,7 +17,7 @@ from swaqjax import metrics as M
 from swaqjax.experiments import outcomes as O
 from swaqjax.experiments import paper as P
 from swaqjax.experiments import stats as S
-from swaqjax.plots import PAPER_PANELS, smooth_curve
+from swaqjax.plots import PAPER_PANELS, save_figure, smooth_curve
 
 SMOOTH = 50  # iterations of the moving average (the paper's curves are 6000 iterations long)
 _DPI = 110
@@ -69,7 +69,4 @@ def plot_methods(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequen
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=6)
     fig.suptitle(f"{title} (mean over seeds, 95 % t band; {smooth}-iteration moving average)", fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
-    return path
+    return save_figure(fig, path, _DPI)
