@@ -24,11 +24,14 @@ import os
 import tempfile
 from pathlib import Path
 
-# XLA's CPU backend without its expensive LLVM passes: the suite's programs are small and run
-# briefly, and compiling them is most of its time (the smoke train chunk: 37 s -> 23 s on the
-# 2-core dev machine). Results stay within every test's tolerance; bitwise tests compare two
-# programs compiled alike. An XLA_FLAGS already set is left alone.
-os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true")
+# XLA's CPU backend without its expensive LLVM passes and without its MLIR fusion emitters (the
+# classic elemental emitters instead): the suite's programs are small and run briefly, and compiling
+# them is most of its time (the smoke train chunk: 37 s -> 23 s on the 2-core dev machine without the
+# passes, then 29 s -> 17 s without the fusion emitters, with the same loss to the bit). Results stay
+# within every test's tolerance; bitwise tests compare two programs compiled alike. An XLA_FLAGS
+# already set is left alone.
+os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true "
+                                   "--xla_cpu_use_fusion_emitters=false")
 if "JAX_COMPILATION_CACHE_DIR" not in os.environ:  # before jax is imported (here or in a child process)
     os.environ["JAX_COMPILATION_CACHE_DIR"] = tempfile.mkdtemp(prefix="swaqjax_test_jax_cache_")
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
@@ -38,6 +41,15 @@ import numpy as np
 import pytest
 
 from swaqjax import config as C
+
+# The suite's Go1 SWAQ training run: the smoke preset shrunk further (4 envs x 4 steps, one epoch of 2
+# minibatches, 2-iteration chunks). The files that train it (test_train*.py, test_eval.py, test_bench.py)
+# take it from here, so its training chunk is one program: compiled once, a persistent-cache hit in every
+# other file, worker and CLI child process. Configs that differ only in `iterations`, `checkpoint_every`
+# or `ppo.learning_rate` trace to the same program (with `ppo.schedule=fixed` the learning rate is state,
+# not a constant: that is why it uses the fixed schedule).
+TRAIN_OVERRIDES = ["env.num_envs=4", "ppo.num_steps=4", "ppo.num_epochs=1", "ppo.num_minibatches=2",
+                   "iterations=4", "chunk=2", "checkpoint_every=2", "ppo.schedule=fixed"]
 
 TINY = ["env.num_envs=2", "ppo.num_minibatches=1", "network.lstm_size=16", "network.trunk_size=16",
         "network.head_sizes=16,8", "network.decoder_sizes=8", "network.critic_lstm_size=8", "network.critic_sizes=8"]
@@ -50,6 +62,11 @@ def load_script(name: str):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def train_config(*overrides: str) -> C.TrainConfig:
+    """The suite's training run (`TRAIN_OVERRIDES`), then `overrides`."""
+    return C.apply_overrides(C.preset("go1", name="smoke"), [*TRAIN_OVERRIDES, *overrides])
 
 
 def tiny_config(robot: str = "go1", method: str = "swaq") -> C.TrainConfig:

@@ -82,7 +82,7 @@ def test_every_analysis_writes_its_json_and_figures(cli, run_dir):
         assert report["settings"]["num_envs"] == 10 and report["settings"]["steps"] == 100
         assert report["plots"], name
         for png in report["plots"]:
-            assert Path(png).parent == run_dir / "analysis" and Path(png).stat().st_size > 10_000, png
+            assert Path(png).parent == run_dir / "analysis" and Path(png).stat().st_size > 4_000, png  # palette PNGs (plots.save_figure)
     assert [Path(p).name for p in cli["terrain"]["plots"]] == ["terrain_stairs_up.png", "terrain_stairs_down.png"]
 
 
@@ -145,7 +145,7 @@ def test_planted_contact_is_found(recorded, tmp_path):
     assert [(e["env"], e["t_c_s"], e["foot"]) for e in report["events"]] == [(env, step * rec.dt, "RR_foot")]
     ex = report["example"]
     assert ex["env"] == env and ex["force_xy"][25][foot] == pytest.approx(300.0)  # t_c at index before_s / dt
-    assert (tmp_path / "contact.png").stat().st_size > 30_000
+    assert (tmp_path / "contact.png").stat().st_size > 10_000
 
 
 def test_methods_without_a_decoder(recorded, run_dir, tmp_path, capsys):
@@ -166,7 +166,7 @@ def test_methods_without_a_decoder(recorded, run_dir, tmp_path, capsys):
 def test_compare_and_cli_errors(cli, run_dir, tmp_path, capsys):
     out = tmp_path / "cmp.png"
     assert main(["compare", "--runs", str(run_dir), str(run_dir), "--out", str(out)]) == 0
-    assert out.stat().st_size > 10_000
+    assert out.stat().st_size > 4_000
     assert main(["compare", "--runs", str(tmp_path)]) == 2
     assert "run python -m swaqjax.analysis probes" in capsys.readouterr().err
     assert main(["probes", "--run", str(tmp_path / "nope")]) == 2

@@ -11,8 +11,11 @@ import pytest
 
 from swaqjax import bench as B
 
-ARGS = ["--robot", "go1", "--preset", "smoke", "--num-envs", "4", "--steps", "2", "--iterations", "1",
-        "--reps", "2", "--no-split", "--set", "ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1"]
+SIZES = ["--robot", "go1", "--preset", "smoke", "--num-envs", "4", "--steps", "2", "--reps", "2"]
+# the train phase: the suite's training program (conftest.py's TRAIN_OVERRIDES: 4 envs x 4 steps, one epoch
+# of 2 minibatches, fixed schedule, a 2-iteration chunk), a persistent-cache hit after test_train.py
+TRAIN_SET = ["ppo.num_steps=4", "ppo.num_epochs=1", "ppo.num_minibatches=2", "ppo.schedule=fixed"]
+ARGS = [*SIZES, "--iterations", "2", "--no-split", "--set", *TRAIN_SET]
 
 
 def _positive(x):
@@ -39,7 +42,7 @@ def test_all_phases_write_json(tmp_path, monkeypatch, capsys):
         assert sysinfo[key], key
     assert rep["physics"]["impl"] == "jax"
     assert rep["physics"]["solver_iterations"] >= 1 and rep["physics"]["ls_iterations"] >= 1
-    assert rep["overrides"] == ["ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1"]
+    assert rep["overrides"] == TRAIN_SET
     assert rep["num_envs"] == [4] and any("capped" in n for n in rep["notes"])
 
     by = {(r["phase"], r["impl"]): r for r in rep["results"]}
@@ -54,7 +57,7 @@ def test_all_phases_write_json(tmp_path, monkeypatch, capsys):
         assert "not installed" in by[("ceiling", "warp")]["error"]
 
     t = by[("train", "jax")]
-    assert t["batch"] == 4 * 2 and t["iterations"] == 1 and t["devices"] == 1
+    assert t["batch"] == 4 * 4 and t["iterations"] == 2 and t["devices"] == 1
     for key in ("compile_s", "iteration_s"):
         assert _positive(t[key]), key
     assert _positive(t["transitions_per_s"]["median"])
@@ -113,7 +116,7 @@ def test_update_variants_are_timed_and_checked_against_the_first(tmp_path, capsy
         variants.append("recurrence=cudnn")
     tiny = ["network.lstm_size=8", "network.trunk_size=8", "network.head_sizes=(8,)", "network.decoder_sizes=(8,)",
             "network.critic_lstm_size=8", "network.critic_sizes=(8,)"]
-    args = [a for a in ARGS if a != "--no-split"] + tiny
+    args = [*SIZES, "--iterations", "1", "--set", "ppo.num_steps=2", "ppo.num_epochs=1", "ppo.num_minibatches=1", *tiny]
     assert B.main(["update", *args, "--variants", *variants, "--json", str(out)]) == 0
     assert "params differ by" in capsys.readouterr().out
     results = json.loads(out.read_text())["results"]

@@ -1,7 +1,7 @@
 """swaqjax.eval end to end on a tiny trained run: report structure, plots, video, determinism, errors.
 
-One tiny run is trained for the whole module (module-scoped fixture; CPU-sized: 2 iterations
-of 8 envs x 4 steps) and evaluated on level 0 with one 0.5 s episode per terrain type. The
+One tiny run is trained for the whole module (module-scoped fixture; conftest.py's training run,
+2 iterations of 4 envs x 4 steps) and evaluated on level 0 with one 0.5 s episode per terrain type. The
 compiled rollout is reused by `evaluate` between calls on the same run, so only the first
 evaluation compiles.
 """
@@ -30,16 +30,14 @@ from swaqjax.eval import report as ER
 from swaqjax.eval import rollout as ERoll
 from swaqjax.checkpoint import CheckpointError, write_config
 from swaqjax.train import train
+from conftest import train_config
 
 EVAL = dict(levels=[0], episodes_per_tile=1, max_seconds=0.5)
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory) -> Path:
-    cfg = C.apply_overrides(C.preset("go1", name="smoke"), [
-        "iterations=2", "chunk=2", "checkpoint_every=2",
-        "ppo.num_steps=4", "ppo.num_epochs=1", "ppo.num_minibatches=1",
-    ])
+    cfg = train_config("iterations=2")  # the suite's training program (conftest.py): a cache hit after test_train
     path = tmp_path_factory.mktemp("eval") / "run"
     train(cfg, path, log=lambda *a, **k: None, progress_stream=io.StringIO())
     yield path
@@ -307,6 +305,22 @@ def test_stochastic_eval_draws_the_training_noise_and_bounds_its_std():
         E.action_sample(False, 1.0)
     with pytest.raises(ValueError, match=">= 0"):
         E.action_sample(True, -1.0)
+
+
+def test_the_text_report_says_how_its_actions_were_chosen(report):
+    """Its first lines and its last line name the deployed mean, or the draws and their bound: an
+    eval --stochastic must not read as an eval of the deployed policy."""
+    def sampled(bound):
+        return {**report, "settings": {**report["settings"], "actions": "sampled", "max_action_std": bound}}
+
+    assert ER.settings_sample(report["settings"]) is None
+    mean = ER.format_report(report).splitlines()
+    assert "mean actions" in mean[-1] and not any("sampled" in line for line in mean)
+    for bound, words in ((None, "the policy's own std"), (0.5, "std bounded by 0.5")):
+        lines = ER.format_report(sampled(bound)).splitlines()
+        assert ER.settings_sample(sampled(bound)["settings"]) == (math.inf if bound is None else bound)
+        assert lines[2] == f"actions sampled as in training ({words}), not the deployed mean"
+        assert f"actions sampled as in training ({words})" in lines[-1] and "mean actions" not in lines[-1]
 
 
 def test_policy_folder_evaluates_like_its_run(run_dir, report, tmp_path, capsys):

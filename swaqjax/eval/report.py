@@ -127,6 +127,13 @@ def actions_text(sample: float | None) -> str:
     return f"actions sampled as in training ({bound})"
 
 
+def settings_sample(s: dict) -> float | None:
+    """The rollout's `sample` back from eval.json's "settings" `s` (the inverse of `settings`)."""
+    if s.get("actions", "mean") == "mean":
+        return None
+    return math.inf if s.get("max_action_std") is None else float(s["max_action_std"])
+
+
 def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_tile: int, command: float,
              max_seconds: float, randomization: bool, seed: int, num_envs: int, overrides: Sequence[str],
              sample: float | None = None) -> dict:
@@ -227,9 +234,8 @@ def format_report(report: dict) -> str:
     ]
     if s.get("overrides"):
         lines.append("env changed for this evaluation: " + " ".join(s["overrides"]))
-    if s.get("actions") == "sampled":
-        bound = s.get("max_action_std")
-        lines.append(actions_text(math.inf if bound is None else bound) + ", not the deployed mean")
+    if settings_sample(s) is not None:
+        lines.append(actions_text(settings_sample(s)) + ", not the deployed mean")
     lines += ["", head, "-" * len(head)]
 
     def num(x, width, f):
@@ -262,6 +268,6 @@ def format_report(report: dict) -> str:
     lines.append(f"complexity: train params {c['params_train']:,}, deploy params {c['params_deploy']:,}, "
                  f"deploy MACs {c['macs_deploy']:,} / step, critic params {c['params_critic']:,}")
     d = report["deployed_policy"]
-    lines.append(f"evaluated: {d['actor']}.policy, mean actions, {d['params']:,} params "
+    lines.append(f"evaluated: {d['actor']}.policy, {actions_text(settings_sample(s))}, {d['params']:,} params "
                  f"({d['decoder_params_removed']:,} training-only params removed)")
     return "\n".join(lines)
