@@ -511,7 +511,8 @@ def _train(cfg: C.TrainConfig, seeds: Sequence[int], dirs: Sequence[Path], resum
             tr = build_trainer(cfg, seeds=len(seeds))
             log(f"{'restoring' if resume else 'initialising'} the train state ({cfg.env.num_envs} envs"
                 + (f" x {len(seeds)} seeds)" if group else ")"))
-            states = [_restore(tr, r.ckpt) if resume else init_state(tr, jax.random.key(c.seed))
+            init = jax.jit(partial(init_state, tr))  # one program, not ~400 ops compiled one at a time
+            states = [_restore(tr, r.ckpt) if resume else init(jax.random.key(c.seed))
                       for r, c in zip(runs, configs)]
             if resume:
                 log(f"resumed {', '.join(map(str, dirs))} at iteration {int(states[0].iteration)}")
