@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Before a device call that resumes or forks a kept run that has left the tree (RESULTS, "What is
+# still to run"): restore what `python -m swaqjax.experiments restore` reads, kept.json and
+# resume.tar.xz, from the commit that holds it, and say what the call will carry.
+#   bash experiments/gpu/restore_kept.sh b5dae3a results/go1/go1_swaq_x0
+# The files come back untracked: delete the folder again (rm -r DIR) before committing. The tree,
+# .whl and one resume pack fit the 64 MiB a call carries; two packs do not.
+set -euo pipefail
+commit=${1:?usage: restore_kept.sh COMMIT results/ROBOT/NAME}
+dir=${2:?usage: restore_kept.sh COMMIT results/ROBOT/NAME}
+dir=${dir%/}
+git cat-file -e "$commit:$dir/resume.tar.xz" 2>/dev/null \
+  || { echo "error: $commit has no $dir/resume.tar.xz (git log --stat -- $dir lists the commits that do)" >&2; exit 2; }
+git restore --source="$commit" -- "$dir/kept.json" "$dir/resume.tar.xz"
+tree=$(git ls-files -z | xargs -0 du -cb | tail -1 | cut -f1)
+extra=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb | tail -1 | cut -f1)
+whl=0  # .whl travels as a carried path where git ignores it (otherwise it is among the untracked files)
+if [ -d .whl ] && git check-ignore -q .whl; then whl=$(du -sb .whl | cut -f1); fi
+total=$(( tree + ${extra:-0} + ${whl:-0} ))
+echo "restored $dir from $commit; a call carrying .whl moves $(( total / 1048576 )) of 64 MiB"
+[ "$total" -le $(( 64 * 1048576 )) ] || { echo "error: over the 64 MiB a call carries: remove another restored run" >&2; exit 1; }
