@@ -171,6 +171,24 @@ def action_std_warning(rows: Sequence[dict], initial_std: float, entropy_coef: f
             "ppo.max_action_std, are two of its knobs).")
 
 
+# the worst joint's share of steps with its mean action beyond the clip above which training warns once
+MEAN_CLIP_WARN_FRAC = 0.5
+
+
+def mean_beyond_clip_warning(rows: Sequence[dict]) -> str | None:
+    """The warning to log when a chunk ends with some joint's mean action beyond the env's clip at
+    more than MEAN_CLIP_WARN_FRAC of the rollout's steps (`policy/mean_beyond_clip`), else None."""
+    frac = rows[-1].get(M.MEAN_BEYOND_CLIP)
+    if frac is None or not math.isfinite(frac) or frac <= MEAN_CLIP_WARN_FRAC:
+        return None
+    return (f"\nwarning: at iteration {rows[-1]['iteration']} the mean action of at least one joint lies beyond the "
+            f"action clip at {frac:.0%} of the rollout's steps: the deployed policy (the mean) holds that joint at one "
+            "end of its range whatever it observes, while training's draws still move it, so what you deploy is not "
+            "what was rewarded. Where every draw is clipped the gradient on the mean is noise and it drifts; a bound "
+            "on the std (ppo.max_action_std, on by default) keeps the draws inside the clip. python -m swaqjax.sim2sim "
+            "--policy DIR names the joint.")
+
+
 # the share of failed physics env-steps (`physics/failed`) in a chunk above which training warns once
 PHYSICS_WARN_FRAC = 1e-4
 
@@ -267,11 +285,12 @@ def _record(runs: Sequence[Run], per_run: Sequence[list[dict]]) -> None:
 
 
 def _warn(cfg: C.TrainConfig, runs: Sequence[Run], per_run: Sequence[list[dict]], log: Any) -> None:
-    """The clipped-reward, the action-std and the physics-failure warnings, each once per run (naming the run in a group)."""
+    """The clipped-reward, action-std, physics-failure and mean-beyond-clip warnings, each once per run (naming
+    the run in a group)."""
     initial_std = math.exp(cfg.network.init_log_std)
     checks = {"clipped": clipped_reward_warning,
               "std": lambda rows: action_std_warning(rows, initial_std, cfg.ppo.entropy_coef),
-              "physics": physics_failure_warning}
+              "physics": physics_failure_warning, "mean_clip": mean_beyond_clip_warning}
     for r, rows in zip(runs, per_run):
         for name, check in checks.items():
             warning = None if name in r.warned else check(rows)

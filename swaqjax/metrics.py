@@ -18,7 +18,9 @@ Metric keys (what the trainer emits; plots use them):
     reward/<term> (e.g. reward/tracking_lin_vel), loss/total, loss/policy, loss/value, loss/entropy,
     loss/recon, recon/velocity, recon/observation, recon/height_scan, ppo/kl, ppo/learning_rate,
     ppo/zero_reward_frac, policy/action_std (the mean over joints), policy/action_std/<joint> (each
-    joint's, e.g. policy/action_std/left_ankle_roll_joint), time/transitions_per_s,
+    joint's, e.g. policy/action_std/left_ankle_roll_joint), policy/mean_beyond_clip (the largest
+    share, over joints, of the rollout's steps whose mean action lies beyond the env's clip),
+    time/transitions_per_s,
     time/iteration_s
 """
 
@@ -58,6 +60,7 @@ PPO_LEARNING_RATE = "ppo/learning_rate"
 ZERO_REWARD_FRAC = "ppo/zero_reward_frac"
 ACTION_STD = "policy/action_std"
 ACTION_STD_PREFIX = "policy/action_std/"  # + a joint name: that joint's action std
+MEAN_BEYOND_CLIP = "policy/mean_beyond_clip"  # the worst joint's share of steps with |mean action| > the clip
 TRANSITIONS_PER_S = "time/transitions_per_s"
 ITERATION_S = "time/iteration_s"
 

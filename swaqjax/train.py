@@ -49,6 +49,7 @@ from swaqjax.algo.losses import RunningStats
 from swaqjax.algo.rollout import Policy, RolloutCarry, bootstrap_value, rollout
 from swaqjax.checkpoint import PORTABLE, Checkpointer, config_diff, read_config, write_config
 from swaqjax.env import LocomotionEnv
+from swaqjax.env.locomotion import ACTION_CLIP
 from swaqjax.env.observations import yaw_of
 from swaqjax.env.backend import (overflow_flags, raise_on_overflow, resolve_impl,
                                  with_resolved_impl)
@@ -219,6 +220,15 @@ def zero_reward_frac(reward: jax.Array, terminated: jax.Array) -> jax.Array:
     return jnp.sum((reward == 0) & alive) / jnp.maximum(jnp.sum(alive), 1)
 
 
+def mean_beyond_clip(mean: jax.Array, clip: float) -> jax.Array:
+    """The largest share, over joints, of the rollout's steps whose mean action lies beyond the
+    env's clip (mean [T, N, A]). A joint above ~0.5 is held at one end of its range by the deployed
+    policy (the mean) whatever it observes, while training's draws still move it: the mean drifts
+    there when every draw is clipped and its gradient is noise (the Go1's hind calves without
+    `ppo.max_action_std`, docs/RESULTS.md, twenty-first session)."""
+    return jnp.max(jnp.mean((jnp.abs(mean) > clip).astype(jnp.float32), axis=(0, 1)))
+
+
 def collect(tr: Trainer, ts: TrainState, key: jax.Array):
     """Rollout of T steps from `ts` -> (carry after, Transition [T, N], env metric sums [T], V(s_T) [N])."""
     start = RolloutCarry(ts.env_state, ts.actor_carry, ts.critic_carry, ts.is_first, key)
@@ -262,6 +272,7 @@ def iteration(tr: Trainer, ts: TrainState) -> tuple[TrainState, dict[str, jax.Ar
     metrics[M.ACTION_STD] = jnp.mean(std)
     metrics.update({M.ACTION_STD_PREFIX + name: std[j] for j, name in enumerate(tr.env.robot.joint_names)})
     metrics[M.ZERO_REWARD_FRAC] = zero_reward_frac(traj.reward, traj.terminated)
+    metrics[M.MEAN_BEYOND_CLIP] = mean_beyond_clip(traj.mean, ACTION_CLIP)
     for g, idx in tr.recon_groups.items():
         if np.isin(idx, tr.recon_index).all():
             metrics[f"recon/{g}"] = jnp.mean(recon_err[idx])

@@ -225,6 +225,7 @@ def test_end_to_end_run_writes_config_metrics_checkpoints(run_a):
         per_joint = {k: v for k, v in r.items() if k.startswith("policy/action_std/")}
         assert set(per_joint) == {"policy/action_std/" + j for j in get_robot(cfg.robot).joint_names}  # one per joint
         assert np.mean(list(per_joint.values())) == pytest.approx(r["policy/action_std"], rel=1e-5)
+        assert r["policy/mean_beyond_clip"] == 0.0  # a fresh policy's means are near 0, the clip at 10
     assert len({r["loss/total"] for r in rows}) > 1  # the numbers move between iterations
 
     with Checkpointer(run_a.dir, keep=cfg.keep_checkpoints) as ck:
@@ -616,6 +617,27 @@ def test_physics_failure_warning_above_one_failed_env_step_in_ten_thousand():
     assert L.physics_failure_warning(rows(5e-5)) is None  # rarer than the threshold
     assert L.physics_failure_warning(rows(0.0)) is None
     assert L.physics_failure_warning([{"iteration": 3}]) is None  # a run from before the metric existed
+
+
+def test_mean_beyond_clip_is_the_worst_joints_share_and_warned_of_above_half():
+    """policy/mean_beyond_clip: per joint the share of the rollout's (step, env) entries whose mean
+    action lies beyond the clip, the largest over joints; the warning fires above half, once."""
+    mean = np.zeros((4, 5, 3), np.float32)  # [T, N, A]
+    mean[:, :, 1] = -30.0  # joint 1 always past the clip
+    mean[:3, :, 2] = 12.0  # joint 2 at 3 of the 4 steps
+    mean[0, 0, 0] = 10.0  # exactly at the clip is inside
+    assert float(T.mean_beyond_clip(jnp.asarray(mean), 10.0)) == 1.0
+    mean[:, :, 1] = 0.0
+    assert float(T.mean_beyond_clip(jnp.asarray(mean), 10.0)) == pytest.approx(0.75)
+    rows = lambda frac: [{"iteration": 500 + i, "policy/mean_beyond_clip": frac} for i in range(10)]  # noqa: E731
+    w = L.mean_beyond_clip_warning(rows(0.75))
+    assert w and "iteration 509" in w and "75%" in w and "ppo.max_action_std" in w and "sim2sim" in w
+    assert L.mean_beyond_clip_warning(rows(0.5)) is None and L.mean_beyond_clip_warning(rows(float("nan"))) is None
+    assert L.mean_beyond_clip_warning([{"iteration": 3}]) is None  # a run from before the metric existed
+    runs, logged = [L.Run(Path("runs/x"), ckpt=None)], []
+    for _ in range(2):
+        L._warn(_CFG, runs, [rows(1.0)], logged.append)
+    assert len(logged) == 1 and runs[0].warned == {"mean_clip"}
 
 
 def test_action_std_warning_when_the_std_has_doubled_once_per_run_and_named_in_a_group():
