@@ -176,10 +176,6 @@ def save_figure(fig, path: Path | str, dpi: float | None = None) -> Path:
     return path
 
 
-def _save(fig, path: Path) -> Path:
-    return save_figure(fig, path, _DPI)
-
-
 def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> dict:
     """The figures of `plot_training_curves`, by file name ("curves.png": Figure, ...).
 
@@ -254,7 +250,7 @@ def training_figures(metrics_path: Path, title: str = "", smooth: int = 20) -> d
 def plot_training_curves(metrics_path: Path, out_dir: Path, title: str = "", smooth: int = 20) -> list[Path]:
     """Write `curves.png`, `losses.png`, `rewards.png` (`training_figures`) into `out_dir`; return
     their paths."""
-    return [_save(fig, Path(out_dir) / name) for name, fig in training_figures(metrics_path, title, smooth).items()]
+    return [save_figure(fig, Path(out_dir) / name, _DPI) for name, fig in training_figures(metrics_path, title, smooth).items()]
 
 
 def plot_comparison(
@@ -287,7 +283,7 @@ def plot_comparison(
         else:
             _note(ax, name, f"no run has '{key}'")
     fig.suptitle(title or "Comparison")
-    return _save(fig, Path(out_path))
+    return save_figure(fig, out_path, _DPI)
 
 
 def _main(argv: Sequence[str] | None = None) -> None:

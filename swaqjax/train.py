@@ -140,6 +140,12 @@ def init_state(tr: Trainer, key: jax.Array, tiles: tuple[jax.Array, jax.Array] |
     )
 
 
+def init_program(tr: Trainer):
+    """`init_state(tr, key)` as one jitted program: key -> TrainState. Eagerly, its ~400 small ops
+    compile one at a time (17 s a process on a 2-core CPU, against 5-10 s for the program)."""
+    return jax.jit(partial(init_state, tr))
+
+
 def seed_axis(ts: TrainState) -> bool:
     """Whether `ts` holds several seeds' states stacked on a leading [S] axis (`train_seeds`):
     its iteration counter is then [S], not a scalar."""
@@ -522,7 +528,7 @@ def _train(cfg: C.TrainConfig, seeds: Sequence[int], dirs: Sequence[Path], resum
             tr = build_trainer(cfg, seeds=len(seeds))
             log(f"{'restoring' if resume else 'initialising'} the train state ({cfg.env.num_envs} envs"
                 + (f" x {len(seeds)} seeds)" if group else ")"))
-            init = jax.jit(partial(init_state, tr))  # one program, not ~400 ops compiled one at a time
+            init = init_program(tr)
             states = [_restore(tr, r.ckpt) if resume else init(jax.random.key(c.seed))
                       for r, c in zip(runs, configs)]
             if resume:

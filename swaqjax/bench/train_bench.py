@@ -17,7 +17,7 @@ from swaqjax.bench.system import physics_info
 from swaqjax.bench.timing import Timing, device_memory, log, measure, program_bytes
 from swaqjax.bench.warp_stats import kernel_cache_entries, warp_results
 from swaqjax.seeds import stack
-from swaqjax.train import build_trainer, collect, init_state, learn, make_chunk_fn, place
+from swaqjax.train import build_trainer, collect, init_program, learn, make_chunk_fn, place
 
 
 def _hm(seconds: float) -> dict[str, Any]:
@@ -40,7 +40,7 @@ def _projected_6000(cfg: C.TrainConfig, seeds: int, per_s: float, iteration_s: f
 def placed_state(trainer, cfg: C.TrainConfig, seeds: int):
     """The initial train state of `seeds` runs (seeds cfg.seed, cfg.seed + 1, ...), stacked for
     S > 1 and placed on the trainer's devices."""
-    init = jax.jit(lambda key: init_state(trainer, key))  # one compile, not eager
+    init = init_program(trainer)
     states = [init(jax.random.key(cfg.seed + k)) for k in range(seeds)]
     return place(trainer, states[0] if seeds == 1 else stack(states))
 

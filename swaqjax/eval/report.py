@@ -234,8 +234,9 @@ def format_report(report: dict) -> str:
     ]
     if s.get("overrides"):
         lines.append("env changed for this evaluation: " + " ".join(s["overrides"]))
-    if settings_sample(s) is not None:
-        lines.append(actions_text(settings_sample(s)) + ", not the deployed mean")
+    sample = settings_sample(s)
+    if sample is not None:
+        lines.append(actions_text(sample) + ", not the deployed mean")
     lines += ["", head, "-" * len(head)]
 
     def num(x, width, f):
@@ -268,6 +269,6 @@ def format_report(report: dict) -> str:
     lines.append(f"complexity: train params {c['params_train']:,}, deploy params {c['params_deploy']:,}, "
                  f"deploy MACs {c['macs_deploy']:,} / step, critic params {c['params_critic']:,}")
     d = report["deployed_policy"]
-    lines.append(f"evaluated: {d['actor']}.policy, {actions_text(settings_sample(s))}, {d['params']:,} params "
+    lines.append(f"evaluated: {d['actor']}.policy, {actions_text(sample)}, {d['params']:,} params "
                  f"({d['decoder_params_removed']:,} training-only params removed)")
     return "\n".join(lines)
