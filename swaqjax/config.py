@@ -60,7 +60,8 @@ def preset(robot: str = "go1", method: str = "swaq", name: str = "paper") -> Tra
     """The paper protocol (`paper`) or a CPU-sized run (`smoke`) for `robot` and `method`.
 
     Robot-specific reward settings (weights, the form of the total) come from the robot's
-    `RobotSpec.reward_overrides`, its command ranges from `RobotSpec.command_overrides`.
+    `RobotSpec.reward_overrides`, its command ranges from `RobotSpec.command_overrides`, its
+    solver settings from `RobotSpec.physics_overrides`.
     """
     spec = get_robot(robot)
     get_method(method)
@@ -68,7 +69,8 @@ def preset(robot: str = "go1", method: str = "swaq", name: str = "paper") -> Tra
         raise ValueError(f"unknown preset {name!r}; known presets: {', '.join(PRESETS)}")
     rewards = dataclasses.replace(RewardConfig(), **dict(spec.reward_overrides))
     commands = dataclasses.replace(CommandConfig(), **dict(spec.command_overrides))
-    cfg = TrainConfig(robot=robot, method=method, env=EnvConfig(rewards=rewards, commands=commands))
+    physics = dataclasses.replace(PhysicsConfig(), **dict(spec.physics_overrides))
+    cfg = TrainConfig(robot=robot, method=method, env=EnvConfig(rewards=rewards, commands=commands, physics=physics))
     if name == "smoke":
         cfg = apply_overrides(
             cfg,

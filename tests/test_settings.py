@@ -51,3 +51,14 @@ def test_a_saved_config_without_a_later_field_reads_its_old_behaviour():
     old = S.from_dict(S.TrainConfig, data)
     assert old.env.commands.heading is False and old.env.commands.heading_stiffness == 0.5
     assert S.from_dict(S.TrainConfig, S.to_dict(C.preset("g1"))).env.commands.heading is True
+
+
+def test_a_robots_physics_overrides_reach_its_preset_and_only_its_own():
+    """The Go1 trains at solver 2 / 4 (RobotSpec.physics_overrides), the G1 at the 4 / 8 default; a
+    Go1 config saved at 4 / 8 resumes at 4 / 8, and --set still wins over the robot's value."""
+    go1, g1 = C.preset("go1").env.physics, C.preset("g1").env.physics
+    assert (go1.solver_iterations, go1.ls_iterations) == (2, 4)
+    assert (g1.solver_iterations, g1.ls_iterations) == (S.PhysicsConfig.solver_iterations, S.PhysicsConfig.ls_iterations) == (4, 8)
+    assert C.preset("go1", "mlp", "smoke").env.physics.solver_iterations == 2
+    old = S.to_dict(C.apply_overrides(C.preset("go1"), ["env.physics.solver_iterations=4", "env.physics.ls_iterations=8"]))
+    assert S.from_dict(S.TrainConfig, json.loads(json.dumps(old))).env.physics.solver_iterations == 4

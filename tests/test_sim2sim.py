@@ -23,7 +23,7 @@ from swaqjax.deploy import mujoco_robot as R
 from swaqjax.deploy import robustness
 from swaqjax.deploy.contract import ContractError, build_contract, read_contract, term_slices
 from swaqjax.deploy.mujoco_obs import ObservationBuilder
-from swaqjax.deploy.scenes import HFIELD_RES, RAMP, START, make_scene
+from swaqjax.deploy.scenes import RAMP, ROUGH_CELL, START, make_scene
 from swaqjax.robots import get_robot
 from swaqjax.sim2sim import Sim2SimConfig, Trace, main, simulate
 
@@ -231,8 +231,11 @@ def test_scene_ground_is_mujocos(kind):
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     rng = np.random.default_rng(0)
-    if kind == "rough":  # heightfield nodes: exact there (MuJoCo triangulates the cells, we interpolate)
-        xy = np.stack([-5 + HFIELD_RES * rng.integers(0, 600, 200), -4 + HFIELD_RES * rng.integers(0, 160, 200)], -1)
+    if kind == "rough":  # tile centres, and the flat ground around the tiles
+        xy = np.stack([START + ROUGH_CELL * (rng.integers(0, 50, 300) + 0.5),
+                       -2 + ROUGH_CELL * (rng.integers(0, 20, 300) + 0.5)], -1)
+        xy = np.concatenate([xy, np.stack([rng.uniform(-2, START - 0.05, 50), rng.uniform(-3.5, 3.5, 50)], -1),
+                             np.stack([rng.uniform(START, 11.0, 50), rng.uniform(2.05, 3.5, 50)], -1)])
     else:
         xy = np.stack([rng.uniform(-2, 9, 400), rng.uniform(-3.5, 3.5, 400)], -1)
         edges = START + scene.tread * np.arange(13) if kind == "stairs" else np.array([START, START + RAMP])
@@ -242,6 +245,42 @@ def test_scene_ground_is_mujocos(kind):
             for x, y in xy]
     np.testing.assert_allclose(hits, scene.ground(xy), atol=1e-4)
     assert np.ptp(hits) > 0.02  # not flat
+
+
+def _pushes_on_a_sunk_foot(scene, centre) -> np.ndarray:
+    """Unit vectors of the contact forces on a 2 cm foot sphere whose centre is at `centre` [3]."""
+    spec = mujoco.MjSpec()
+    scene.add_to(spec)
+    foot = spec.worldbody.add_body(name="foot", pos=list(centre))
+    foot.add_freejoint()
+    foot.add_geom(name="foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], contype=1, conaffinity=0)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    sphere = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "foot")
+    return np.array([c.frame[:3] * (-1.0 if c.geom[0] == sphere else 1.0) for c in data.contact[:data.ncon]])
+
+
+@pytest.mark.parametrize("kind", ["stairs", "slope", "rough"])
+def test_a_foot_sunk_into_the_ground_is_pushed_out_not_in(kind):
+    """Native MuJoCo pushes a sphere out through the nearest face of whatever it penetrates, so an
+    inner face near the surface traps a foot that sinks into the soft contact (it did: on one box
+    per tread a Go1 foot landing by a tread's back edge sank through it; on heightfields the feet
+    stuck on flat ground). A foot centre 8 mm under a tread 4 mm before the next riser, in a tile
+    or on the slope's kinks is pushed up, and never forward into a riser or a wall."""
+    scene = make_scene(kind, 0.6, seed=3)
+    if kind == "stairs":
+        x = START + scene.tread - 0.004  # the back edge of the first tread
+        points = [(x, 0.0, scene.riser - 0.008), (START + 3 * scene.tread - 0.004, 0.3, 3 * scene.riser - 0.008)]
+    elif kind == "slope":
+        points = [(x, 0.0, float(scene.ground(np.array([x, 0.0]))) - 0.008) for x in (START + 0.01, START + RAMP + 0.01, 3.0)]
+    else:
+        points = [(START + ROUGH_CELL * (j + 0.5), -2 + ROUGH_CELL * (i + 0.5), 0.0) for i, j in [(3, 4), (10, 20)]]
+        points = [(x, y, float(scene.ground(np.array([x, y]))) - 0.008) for x, y, _ in points]
+    for centre in points:
+        push = _pushes_on_a_sunk_foot(scene, centre)
+        assert len(push) and push[:, 2].max() > 0.9, (centre, push)  # out through the surface
+        assert push[:, 0].max() < 0.1, (centre, push)  # nothing pushes it forward (into the next riser)
 
 
 def test_robustness_table(tiny_policy, tmp_path):

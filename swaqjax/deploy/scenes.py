@@ -4,8 +4,24 @@ The robot starts at the origin facing +x on flat ground; the obstacle begins `ST
 
     flat    a plane
     stairs  `STEPS` box steps up (vertical risers, `riser` m high, `tread` m deep), then a landing
-    slope   a heightfield ramp of grade `grade` (rise / run) over `RAMP` m, then flat on top
-    rough   a heightfield of uniform noise of peak-to-peak `amplitude` m on a 0.2 m grid
+    slope   a ramp of grade `grade` (rise / run) over `RAMP` m on the plane, then flat on top (one
+            convex mesh)
+    rough   `ROUGH_LENGTH` m of 0.2 m square tiles at heights U(-a/2, a/2) (`amplitude` a m
+            peak to peak), between a box run-up and a box beyond, all at height 0
+
+No scene is a heightfield. Native MuJoCo collides a heightfield as a union of triangular prisms,
+one convex collision each; once a foot sphere sinks about its radius into the soft contact (the
+Go1's 2 cm feet do at every footfall, on a plane too) the nearest face of a prism it straddles is
+an inner wall, the contact pushes sideways and the foot stays sunk (MuJoCo issue #2883). MJX
+replaces every normal that does not point out of the surface by the prism's top-face normal, so
+training never meets this. On heightfields of 0.05 m and 0.2 m cells native MuJoCo trapped the
+Go1's feet within seconds on flat ground (docs/RESULTS.md, 2026-12-24). Boxes collide
+analytically (the ramp, a convex mesh, by GJK), and they are laid out so that no inner face lies
+where a foot lands: every box reaches at least `BOX_DEPTH` below its top, each stair box reaches
+from its riser to the end of the scene under the steps above it (with one box per tread, a foot
+landing within a centimetre of a tread's back edge sank through it, pushed sideways by the box's
+back face), and the ramp and the top after it are one solid. The rough tiles are the training noise without its bilinear
+interpolation, i.e. steps of up to `amplitude` between neighbouring tiles: harder, not easier.
 
 `difficulty` d in [0, 1] sets the obstacle as the training curriculum does at level d x 9 (the
 paper's terrain: riser 0.25 d m, tread 0.315 m, grade 0.35 d, rough amplitude 0.08 d m; see
@@ -31,9 +47,11 @@ STEPS = 12
 RAMP = 4.0  # [m]
 LENGTH = 30.0  # [m] of ground along +x
 HALF_WIDTH = 4.0  # [m]
-HFIELD_RES = 0.05  # [m]
+BOX_DEPTH = 0.5  # [m] thickness of the ramp, the boxes and the heightfield base below their surface
 ROUGH_CELL = 0.2  # [m] coarse noise grid (the training terrain's)
 ROUGH_QUANTUM = 0.005  # [m]
+ROUGH_LENGTH = 10.0  # [m] of tiles along +x
+ROUGH_HALF_WIDTH = 2.0  # [m] of tiles either side of the path
 DEFAULT_DIFFICULTY = 0.4
 RGBA = (0.62, 0.66, 0.72, 1.0)
 
@@ -48,8 +66,7 @@ class Scene:
     tread: float = 0.0
     grade: float = 0.0
     amplitude: float = 0.0
-    heights: np.ndarray | None = None  # [nrow, ncol] for slope / rough
-    origin: tuple[float, float] = (-5.0, -HALF_WIDTH)  # world xy of heights[0, 0]
+    tiles: np.ndarray | None = None  # [rows (y), cols (x)] heights [m] of the rough tiles
 
     def params(self) -> dict:
         out = {"kind": self.kind, "difficulty": self.difficulty}
@@ -69,7 +86,13 @@ class Scene:
         if self.kind == "stairs":
             k = np.clip(np.floor((xy[..., 0] - START) / self.tread) + 1, 0, STEPS)
             return self.riser * k
-        return _bilinear(self.heights, self.origin, HFIELD_RES, xy)
+        if self.kind == "slope":
+            return self.grade * np.clip(xy[..., 0] - START, 0.0, RAMP)
+        col = np.floor((xy[..., 0] - START) / ROUGH_CELL).astype(int)
+        row = np.floor((xy[..., 1] + ROUGH_HALF_WIDTH) / ROUGH_CELL).astype(int)
+        rows, cols = self.tiles.shape
+        inside = (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
+        return np.where(inside, self.tiles[np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1)], 0.0)
 
     def add_to(self, spec: mujoco.MjSpec) -> None:
         """Add this ground (and a light) to a robot's MjSpec before it is compiled."""
@@ -77,58 +100,58 @@ class Scene:
         world.add_light(name="scene_sun", pos=[0, 0, 20], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                         diffuse=[0.7, 0.7, 0.7])
         common = dict(contype=0, conaffinity=1, condim=3, friction=[FRICTION, 0.005, 0.0001], rgba=list(RGBA))
-        if self.kind in ("flat", "stairs"):
+        if self.kind in ("flat", "stairs", "slope"):
             world.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[LENGTH, LENGTH, 0.1], **common)
-        if self.kind == "stairs":
-            for i in range(STEPS + 1):  # the last one is the landing
-                x0 = START + i * self.tread
-                depth = self.tread if i < STEPS else LENGTH - x0
-                h = self.riser * (i + 1 if i < STEPS else STEPS)
-                world.add_geom(name=f"stairs_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                               size=[depth / 2, HALF_WIDTH, h / 2], pos=[x0 + depth / 2, 0.0, h / 2], **common)
-        if self.kind in ("slope", "rough"):
-            h = self.heights
-            nrow, ncol = h.shape
-            lo, hi = float(h.min()), float(h.max())
-            elevation = max(hi - lo, 1e-3)
-            rx, ry = (ncol - 1) * HFIELD_RES / 2, (nrow - 1) * HFIELD_RES / 2
-            spec.add_hfield(name="terrain", size=[rx, ry, elevation, 0.5], nrow=nrow, ncol=ncol,
-                            userdata=((h - lo) / elevation).astype(np.float32).ravel())
-            world.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain",
-                           pos=[self.origin[0] + rx, self.origin[1] + ry, lo], **common)
+        if self.kind == "stairs":  # step i reaches from its riser to the end, under the steps above it
+            for i in range(STEPS):
+                _box(world, f"stairs_{i}", (START + i * self.tread, LENGTH), (-HALF_WIDTH, HALF_WIDTH),
+                     self.riser * (i + 1), common, depth=self.riser * (i + 1) + BOX_DEPTH)
+        if self.kind == "slope" and self.grade > 0:
+            _add_ramp(spec, self.grade, common)
+        if self.kind == "rough":
+            _add_tiles(world, self.tiles, common)
 
 
-def _bilinear(h: np.ndarray, origin: tuple[float, float], res: float, xy: np.ndarray) -> np.ndarray:
-    fj = np.clip((xy[..., 0] - origin[0]) / res, 0, h.shape[1] - 1)
-    fi = np.clip((xy[..., 1] - origin[1]) / res, 0, h.shape[0] - 1)
-    i0 = np.clip(np.floor(fi).astype(int), 0, h.shape[0] - 2)
-    j0 = np.clip(np.floor(fj).astype(int), 0, h.shape[1] - 2)
-    ti, tj = fi - i0, fj - j0
-    low = h[i0, j0] * (1 - tj) + h[i0, j0 + 1] * tj
-    high = h[i0 + 1, j0] * (1 - tj) + h[i0 + 1, j0 + 1] * tj
-    return low * (1 - ti) + high * ti
+def _box(world: mujoco.MjsBody, name: str, x: tuple[float, float], y: tuple[float, float], top: float,
+         common: dict, depth: float = BOX_DEPTH) -> None:
+    """An axis-aligned box over [x0, x1] x [y0, y1] from `top` down to `depth` below it."""
+    world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
+                   size=[(x[1] - x[0]) / 2, (y[1] - y[0]) / 2, depth / 2],
+                   pos=[(x[0] + x[1]) / 2, (y[0] + y[1]) / 2, top - depth / 2], **common)
 
 
-def _grid() -> tuple[np.ndarray, np.ndarray]:
-    x = -5.0 + HFIELD_RES * np.arange(int(round((LENGTH + 5.0) / HFIELD_RES)) + 1)
-    y = -HALF_WIDTH + HFIELD_RES * np.arange(int(round(2 * HALF_WIDTH / HFIELD_RES)) + 1)
-    return np.meshgrid(x, y, indexing="xy")  # [nrow (y), ncol (x)]
+def _add_tiles(world: mujoco.MjsBody, tiles: np.ndarray, common: dict) -> None:
+    """The rough scene: a run-up box, the tiles from x = START, a box beyond them and at their sides."""
+    rows, cols = tiles.shape
+    end, w = START + cols * ROUGH_CELL, ROUGH_HALF_WIDTH
+    _box(world, "runup", (-5.0, START), (-HALF_WIDTH, HALF_WIDTH), 0.0, common)
+    _box(world, "beyond", (end, LENGTH), (-HALF_WIDTH, HALF_WIDTH), 0.0, common)
+    _box(world, "left", (START, end), (w, HALF_WIDTH), 0.0, common)
+    _box(world, "right", (START, end), (-HALF_WIDTH, -w), 0.0, common)
+    for i in range(rows):
+        for j in range(cols):
+            x0, y0 = START + j * ROUGH_CELL, -w + i * ROUGH_CELL
+            _box(world, f"tile_{i}_{j}", (x0, x0 + ROUGH_CELL), (y0, y0 + ROUGH_CELL), float(tiles[i, j]), common)
 
 
-def _slope_heights(grade: float) -> np.ndarray:
-    x, _ = _grid()
-    return grade * np.clip(x - START, 0.0, RAMP)
+def _add_ramp(spec: mujoco.MjSpec, grade: float, common: dict) -> None:
+    """The slope and the top after it as one convex solid (a mesh): the ramp rises from (START, 0)
+    to (START + RAMP, grade RAMP), the top stays there to LENGTH, BOX_DEPTH deep below the plane.
+    One solid, because the top kink is convex: a ramp box and a top box meet there in a face under
+    the surface that a sunk foot is pushed forward through."""
+    top = grade * RAMP
+    profile = [(START, 0.0), (START + RAMP, top), (LENGTH, top), (LENGTH, -BOX_DEPTH), (START, -BOX_DEPTH)]
+    vertices = [(x, y, z) for x, z in profile for y in (-HALF_WIDTH, HALF_WIDTH)]
+    spec.add_mesh(name="ramp", uservert=np.asarray(vertices, np.float64).ravel().tolist())
+    spec.worldbody.add_geom(name="ramp", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="ramp", **common)
 
 
-def _rough_heights(amplitude: float, seed: int) -> np.ndarray:
-    """U(-a/2, a/2) on a ROUGH_CELL grid, quantised, bilinearly upsampled; flat before START."""
-    x, y = _grid()
+def _rough_tiles(amplitude: float, seed: int) -> np.ndarray:
+    """U(-a/2, a/2) per ROUGH_CELL tile, quantised to ROUGH_QUANTUM; [rows (y), cols (x)] in m."""
+    rows = int(round(2 * ROUGH_HALF_WIDTH / ROUGH_CELL))
+    cols = int(round(ROUGH_LENGTH / ROUGH_CELL))
     rng = np.random.default_rng(seed)
-    nx = int(math.ceil((x.max() + 5.0) / ROUGH_CELL)) + 2
-    ny = int(math.ceil((y.max() - y.min()) / ROUGH_CELL)) + 2
-    coarse = np.round(rng.uniform(-amplitude / 2, amplitude / 2, (ny, nx)) / ROUGH_QUANTUM) * ROUGH_QUANTUM
-    z = _bilinear(coarse, (-5.0, -HALF_WIDTH), ROUGH_CELL, np.stack([x, y], -1))
-    return np.where(x < START, 0.0, z)
+    return np.round(rng.uniform(-amplitude / 2, amplitude / 2, (rows, cols)) / ROUGH_QUANTUM) * ROUGH_QUANTUM
 
 
 def make_scene(kind: str, difficulty: float = DEFAULT_DIFFICULTY, seed: int = 0) -> Scene:
@@ -142,9 +165,8 @@ def make_scene(kind: str, difficulty: float = DEFAULT_DIFFICULTY, seed: int = 0)
     if kind == "stairs":
         return Scene(kind, d, riser=lerp(t.step_height_range), tread=sum(t.tread_range) / 2)
     if kind == "slope":
-        grade = t.slope_max * d
-        return Scene(kind, d, grade=grade, heights=_slope_heights(grade))
+        return Scene(kind, d, grade=t.slope_max * d)
     if kind == "rough":
         amp = lerp(t.rough_amplitude_range)
-        return Scene(kind, d, amplitude=amp, heights=_rough_heights(amp, seed))
+        return Scene(kind, d, amplitude=amp, tiles=_rough_tiles(amp, seed))
     return Scene(kind, d)

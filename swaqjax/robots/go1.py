@@ -20,6 +20,12 @@ stance (2026-12-15); with the two-sided kernel it is the largest penalty once th
 noisy, 99-100 % of the step rewards are clipped and the action std runs from 1 to 30 in 1040
 iterations (docs/RESULTS.md, twentieth session).
 
+MJX's solver runs 2 Newton iterations with 4 line-search steps on the Go1 (`physics_overrides`;
+the G1 keeps 4 / 8): 1.37x the training throughput of 4 / 8 on one H100 and one H200, and at
+equal iterations the two trained to the same curves (mean level 5.20 against 5.19 at 800-859,
+v_x error 0.236 against 0.243, falls 0.42 against 0.41; docs/RESULTS.md, 2026-12-24); the
+2 / 4-trained policy walks in native MuJoCo at its default 100 iterations.
+
 Foot geoms are the URDF's foot spheres (radius 0.02 m); the foot sites sit at the sphere
 centres, so a foot in contact has its site 0.02 m above the ground.
 """
@@ -64,5 +70,6 @@ GO1 = RobotSpec(
     scan_x=_grid(-0.8, 0.8, 17),
     scan_y=_grid(-0.5, 0.5, 11),
     reward_overrides=(("feet_flat_orientation", 0.0),),
+    physics_overrides=(("solver_iterations", 2), ("ls_iterations", 4)),
     splay_joints=tuple(f"{leg}_hip_joint" for leg in _LEGS),  # abduction
 )

@@ -46,6 +46,8 @@ class RobotSpec:
     reward_overrides: tuple[tuple[str, float | bool], ...] = ()
     # this robot's CommandConfig fields that differ from the defaults (the command ranges)
     command_overrides: tuple[tuple[str, tuple[float, float]], ...] = ()
+    # this robot's PhysicsConfig fields that differ from the defaults (the solver's iterations)
+    physics_overrides: tuple[tuple[str, int | float | str], ...] = ()
     splay_joints: tuple[str, ...] = ()  # the hip roll / yaw (abduction) joints: the `hip_pos` term's
 
     @property
