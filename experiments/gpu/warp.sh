@@ -17,7 +17,9 @@
 # JSON per part that ran (bench_all_g1.json, parity_g1.json, ...; a bench cut short keeps its
 # finished phases, `complete` false).
 #
-# Before it, warp-lang must be on the machine: either unpacked into /tmp/site by
+# Before it, warp-lang must be on the machine, unless PARTS holds only update_* and cudnn_check, which
+# run on MJX-JAX (PARTS="update_g1 update_go1 cudnn_check" bash experiments/gpu/warp.sh, carry [".whl"]):
+# either unpacked into /tmp/site by
 # experiments/gpu/warp_parts.sh (two calls: `stash` carrying [".whl", ".wa"], then `install` carrying
 # [".wb"], which may then run this script), or as the wheel joined by ../shared/tools/gpu-warp-chunks
 # (four calls; the fourth: cp .wd/* /tmp/w/ && cat /tmp/w/warp.part0* > $WARP_WHEEL && bash experiments/gpu/warp.sh).
@@ -32,9 +34,13 @@
 set -u
 t0=$(date +%s)
 WHL=${WARP_WHEEL:-/tmp/warp_lang-1.18.0-py3-none-manylinux_2_28_x86_64.whl}
+PARTS=${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}
+needs_warp=0  # update_* and cudnn_check run on MJX-JAX alone: without warp-lang they still run
+for p in $PARTS; do case $p in update_*|cudnn_check) ;; *) needs_warp=1 ;; esac; done
 if [ -f "$WHL" ]; then have_whl=1
 elif PYTHONPATH=/tmp/site python3 -c "import warp" 2>/dev/null; then have_whl=0  # warp_parts.sh install
-else echo "error: no $WHL and no warp in /tmp/site: see this script's header"; exit 1; fi
+elif [ "$needs_warp" = 0 ]; then have_whl=none
+else echo "error: no $WHL and no warp in /tmp/site, which PARTS=\"$PARTS\" needs: see this script's header"; exit 1; fi
 mkdir -p runs/bench
 LOG="$OUT/warp.log"
 {
@@ -45,7 +51,9 @@ LOG="$OUT/warp.log"
   fi
   export WARP_CACHE_PATH=${WARP_CACHE_PATH:-$PWD/runs/warp_cache}
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
-  python3 -c "import warp, mujoco.mjx.warp as w; print('warp', warp.__version__, 'MJX-Warp installed:', w.WARP_INSTALLED)"
+  if [ "$have_whl" != none ]; then
+    python3 -c "import warp, mujoco.mjx.warp as w; print('warp', warp.__version__, 'MJX-Warp installed:', w.WARP_INSTALLED)"
+  else echo "no warp-lang: the parts $PARTS run on MJX-JAX"; fi
 } 2>&1 | tee "$LOG"
 [ "${PIPESTATUS[0]}" = "0" ] || exit 1
 export PYTHONPATH=/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH} PYTHONUNBUFFERED=1 MUJOCO_GL=egl
@@ -68,7 +76,7 @@ part() {
   echo "[warp.sh] $name: exit ${PIPESTATUS[0]} after $(( $(date +%s) - t0 )) s" | tee -a "$LOG"
 }
 
-for p in ${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}; do
+for p in $PARTS; do
   case $p in
     bench_g1|bench_go1) r=${p#bench_}
       part "$p" "$([ $r = g1 ] && echo 330 || echo 240)" python3 -m swaqjax.bench all --robot "$r" --impl jax warp $BENCH --json "$OUT/bench_all_$r.json" ;;
