@@ -20,8 +20,11 @@ analytically (the ramp, a convex mesh, by GJK), and they are laid out so that no
 where a foot lands: every box reaches at least `BOX_DEPTH` below its top, each stair box reaches
 from its riser to the end of the scene under the steps above it (with one box per tread, a foot
 landing within a centimetre of a tread's back edge sank through it, pushed sideways by the box's
-back face), and the ramp and the top after it are one solid. The rough tiles are the training noise without its bilinear
-interpolation, i.e. steps of up to `amplitude` between neighbouring tiles: harder, not easier.
+back face), and the ramp and the top after it are one solid. The rough tiles are the training
+noise without its bilinear interpolation, i.e. steps of up to `amplitude` between neighbouring
+tiles: harder, not easier. They are the one place inner faces remain, where two tiles meet: a
+foot whose centre sinks below a tile's top within a few millimetres of its edge is pushed
+sideways; one box per tile cannot reach under a neighbour as the stairs do.
 
 `difficulty` d in [0, 1] sets the obstacle as the training curriculum does at level d x 9 (the
 paper's terrain: riser 0.25 d m, tread 0.315 m, grade 0.35 d, rough amplitude 0.08 d m; see
