@@ -561,7 +561,10 @@ RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoint
 # env.num_envs and ppo.num_steps (what one iteration is: curves would not align), the physics and
 # the terrain (the stored bodies and curriculum tiles are of that grid and model), the observation
 # scales (what the policy's inputs mean)
+# The solver's iteration counts set how far each physics step is converged, not the shape of the
+# carried MJX data (the env's model is rebuilt from the fork's config): a fork may try another
 FORK_MAY_CHANGE = RESUME_MAY_CHANGE + (
+    "env.physics.solver_iterations", "env.physics.ls_iterations",
     "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.edge_margin",
     "env.terrain.spawn_jitter", "env.noise.level", "env.noise.ang_vel", "env.noise.gravity", "env.noise.joint_pos",
     "env.noise.joint_vel") + tuple(f"ppo.{f.name}" for f in dataclasses.fields(C.PPOConfig) if f.name != "num_steps")
@@ -579,7 +582,7 @@ def check_fork_config(source: C.TrainConfig, cfg: C.TrainConfig) -> dict[str, tu
         raise ValueError(f"--init-from: {', '.join(refused)} cannot change in a fork: the carried state (network "
                          "shapes, PRNG key, what an iteration is, the physics and terrain it stands on, what the "
                          f"observations mean) depends on it:\n{lines}\na fork may change env.rewards.*, "
-                         "env.commands.*, env.randomization.*, the env.noise levels, env.tilt_termination, "
+                         "env.commands.*, env.randomization.*, the env.noise levels, the solver's iterations, env.tilt_termination, "
                          "env.edge_margin, env.terrain.spawn_jitter, ppo.* but ppo.num_steps, and what --resume may "
                          "change (iterations, chunk, ...; docs/TRAINING.md, 'Forking a run')")
     return changed

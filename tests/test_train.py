@@ -843,7 +843,7 @@ def test_a_fork_trains_on_from_its_iteration_and_resumes(run_a, tmp_path, capsys
     assert R.checkpoint_iterations(fork) == [2, 4, 6]
 
 
-def test_a_fork_may_change_every_ppo_setting_but_num_steps():
+def test_a_fork_may_change_every_ppo_setting_but_num_steps_and_the_solver_iterations():
     """A PPO setting added later (e.g. ppo.max_action_std, the std bound a fork of a long run is
     made to try) is forkable without editing a list; ppo.num_steps, what an iteration is, is not."""
     src = C.preset("go1", name="smoke")
@@ -855,6 +855,12 @@ def test_a_fork_may_change_every_ppo_setting_but_num_steps():
             assert T.check_fork_config(src, fork) == {f"ppo.{f.name}": (value, new)}
     with pytest.raises(ValueError, match="ppo.num_steps cannot change in a fork"):
         T.check_fork_config(src, dataclasses.replace(src, ppo=dataclasses.replace(src.ppo, num_steps=12)))
+    # the solver's iterations may change (the G1 at 2 / 4 from a 4 / 8 run), the physics step may not
+    g1 = C.preset("g1", name="smoke")
+    faster = C.apply_overrides(g1, ["env.physics.solver_iterations=2", "env.physics.ls_iterations=4"])
+    assert T.check_fork_config(g1, faster) == {"env.physics.solver_iterations": (4, 2), "env.physics.ls_iterations": (8, 4)}
+    with pytest.raises(ValueError, match="env.physics.sim_dt cannot change in a fork"):
+        T.check_fork_config(g1, C.apply_overrides(g1, ["env.physics.sim_dt=0.004"]))
 
 
 def test_fork_refusals_name_what_is_wrong(run_a, tmp_path, capsys):
