@@ -558,11 +558,10 @@ RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoint
 # what a fork (`--init-from`, `branch_run`) may change besides those: what the task and the learner
 # do from its iteration on, on which no stored array's shape or meaning depends. Not the robot,
 # method, network (the parameters' and carries' shapes), seed (the PRNG key is carried),
-# env.num_envs and ppo.num_steps (what one iteration is: curves would not align), the physics and
-# the terrain (the stored bodies and curriculum tiles are of that grid and model), the observation
-# scales (what the policy's inputs mean)
-# The solver's iteration counts set how far each physics step is converged, not the shape of the
-# carried MJX data (the env's model is rebuilt from the fork's config): a fork may try another
+# env.num_envs and ppo.num_steps (what one iteration is: curves would not align), the physics but
+# the solver's iteration counts (they set how far a step converges, not the shape of the carried
+# MJX data) and the terrain (the stored bodies and curriculum tiles are of that grid and model),
+# the observation scales (what the policy's inputs mean)
 FORK_MAY_CHANGE = RESUME_MAY_CHANGE + (
     "env.physics.solver_iterations", "env.physics.ls_iterations",
     "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.edge_margin",

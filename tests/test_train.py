@@ -843,7 +843,7 @@ def test_a_fork_trains_on_from_its_iteration_and_resumes(run_a, tmp_path, capsys
     assert R.checkpoint_iterations(fork) == [2, 4, 6]
 
 
-def test_a_fork_may_change_every_ppo_setting_but_num_steps_and_the_solver_iterations():
+def test_a_fork_may_change_every_ppo_setting_but_num_steps():
     """A PPO setting added later (e.g. ppo.max_action_std, the std bound a fork of a long run is
     made to try) is forkable without editing a list; ppo.num_steps, what an iteration is, is not."""
     src = C.preset("go1", name="smoke")
@@ -855,7 +855,10 @@ def test_a_fork_may_change_every_ppo_setting_but_num_steps_and_the_solver_iterat
             assert T.check_fork_config(src, fork) == {f"ppo.{f.name}": (value, new)}
     with pytest.raises(ValueError, match="ppo.num_steps cannot change in a fork"):
         T.check_fork_config(src, dataclasses.replace(src, ppo=dataclasses.replace(src.ppo, num_steps=12)))
-    # the solver's iterations may change (the G1 at 2 / 4 from a 4 / 8 run), the physics step may not
+
+
+def test_a_fork_may_change_the_solvers_iterations_but_not_the_physics_step():
+    """The G1 at solver 2 / 4 forked from a 4 / 8 run; the rest of env.physics stays refused."""
     g1 = C.preset("g1", name="smoke")
     faster = C.apply_overrides(g1, ["env.physics.solver_iterations=2", "env.physics.ls_iterations=4"])
     assert T.check_fork_config(g1, faster) == {"env.physics.solver_iterations": (4, 2), "env.physics.ls_iterations": (8, 4)}

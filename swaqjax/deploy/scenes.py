@@ -50,7 +50,7 @@ STEPS = 12
 RAMP = 4.0  # [m]
 LENGTH = 30.0  # [m] of ground along +x
 HALF_WIDTH = 4.0  # [m]
-BOX_DEPTH = 0.5  # [m] thickness of the ramp, the boxes and the heightfield base below their surface
+BOX_DEPTH = 0.5  # [m] how far every box and the ramp reach below their surface (below the plane for the stairs)
 ROUGH_CELL = 0.2  # [m] coarse noise grid (the training terrain's)
 ROUGH_QUANTUM = 0.005  # [m]
 ROUGH_LENGTH = 10.0  # [m] of tiles along +x
@@ -61,7 +61,7 @@ RGBA = (0.62, 0.66, 0.72, 1.0)
 
 @dataclasses.dataclass(frozen=True)
 class Scene:
-    """A ground: `kind`, its parameters [m] and, for heightfields, the grid (row along y)."""
+    """A ground: `kind`, its parameters [m] and, for the rough scene, its tile heights."""
 
     kind: str
     difficulty: float
