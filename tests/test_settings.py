@@ -9,6 +9,7 @@ import sys
 
 from swaqjax import config as C
 from swaqjax import settings as S
+from swaqjax.robots import get_robot
 
 
 def _swaqjax_modules_after(code: str) -> set[str]:
@@ -53,12 +54,16 @@ def test_a_saved_config_without_a_later_field_reads_its_old_behaviour():
     assert S.from_dict(S.TrainConfig, S.to_dict(C.preset("g1"))).env.commands.heading is True
 
 
-def test_a_robots_physics_overrides_reach_its_preset_and_only_its_own():
-    """The Go1 trains at solver 2 / 4 (RobotSpec.physics_overrides), the G1 at the 4 / 8 default; a
-    Go1 config saved at 4 / 8 resumes at 4 / 8, and --set still wins over the robot's value."""
-    go1, g1 = C.preset("go1").env.physics, C.preset("g1").env.physics
-    assert (go1.solver_iterations, go1.ls_iterations) == (2, 4)
-    assert (g1.solver_iterations, g1.ls_iterations) == (S.PhysicsConfig.solver_iterations, S.PhysicsConfig.ls_iterations) == (4, 8)
-    assert C.preset("go1", "mlp", "smoke").env.physics.solver_iterations == 2
-    old = S.to_dict(C.apply_overrides(C.preset("go1"), ["env.physics.solver_iterations=4", "env.physics.ls_iterations=8"]))
-    assert S.from_dict(S.TrainConfig, json.loads(json.dumps(old))).env.physics.solver_iterations == 4
+def test_a_robots_physics_overrides_reach_its_presets_and_old_configs_keep_theirs():
+    """Both robots train at solver 2 / 4 through RobotSpec.physics_overrides, not through
+    PhysicsConfig's 4 / 8 default (a robot without overrides gets that); a config saved at 4 / 8
+    (every run before 2026-12-24) resumes at 4 / 8, and --set still wins over the robot's value."""
+    assert (S.PhysicsConfig.solver_iterations, S.PhysicsConfig.ls_iterations) == (4, 8)
+    for robot in ("go1", "g1"):
+        assert dict(get_robot(robot).physics_overrides) == {"solver_iterations": 2, "ls_iterations": 4}
+        physics = C.preset(robot).env.physics
+        assert (physics.solver_iterations, physics.ls_iterations) == (2, 4)
+        assert C.preset(robot, "mlp", "smoke").env.physics.solver_iterations == 2
+        old = S.to_dict(C.apply_overrides(C.preset(robot), ["env.physics.solver_iterations=4", "env.physics.ls_iterations=8"]))
+        restored = S.from_dict(S.TrainConfig, json.loads(json.dumps(old))).env.physics
+        assert (restored.solver_iterations, restored.ls_iterations) == (4, 8)

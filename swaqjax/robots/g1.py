@@ -22,6 +22,13 @@ no lateral command, the heading steered by the yaw rate. legged_gym's U(+-1) m/s
 the Go1's, asks a humanoid for sideways walking at up to 1 m/s in half of its episodes, and
 the curriculum demotes those more often than the forward ones on every terrain type
 (docs/DESIGN.md, "commands").
+
+MJX's solver runs 2 Newton iterations with 4 line-search steps (`physics_overrides`), as the
+Go1's: forked from a 4 / 8 run at iteration 670 and trained beside it on one H100, the 2 / 4 run
+went 1.40x as many iterations (1.21x alone: 159.8 k transitions/s against 131.6 k); at equal
+iterations (670-1139) its level trailed by up to 0.3 and then passed (3.82 against 3.73 at
+1100-1139) with a lower v_x error, and it went on to a mean level of 5.1 at 2090
+(docs/RESULTS.md, 2026-12-24, twenty-third session).
 """
 
 from __future__ import annotations
@@ -69,4 +76,5 @@ G1 = RobotSpec(
     scan_y=_grid(-0.25, 0.25, 6),
     splay_joints=tuple(f"{side}_hip_{j}_joint" for side in ("left", "right") for j in ("roll", "yaw")),
     command_overrides=(("lin_vel_x", (0.0, 1.0)), ("lin_vel_y", (0.0, 0.0))),
+    physics_overrides=(("solver_iterations", 2), ("ls_iterations", 4)),
 )

@@ -21,7 +21,7 @@ noisy, 99-100 % of the step rewards are clipped and the action std runs from 1 t
 iterations (docs/RESULTS.md, twentieth session).
 
 MJX's solver runs 2 Newton iterations with 4 line-search steps on the Go1 (`physics_overrides`;
-the G1 keeps 4 / 8): 1.37x the training throughput of 4 / 8 on one H100 and one H200, and at
+the G1 too since 2026-12-24): 1.37x the training throughput of 4 / 8 on one H100 and one H200, and at
 equal iterations the two trained to the same curves (mean level 5.20 against 5.19 at 800-859,
 v_x error 0.236 against 0.243, falls 0.42 against 0.41; docs/RESULTS.md, 2026-12-24); the
 2 / 4-trained policy walks in native MuJoCo at its default 100 iterations.
