@@ -1,7 +1,7 @@
 """Where a policy's legs and trunk pass through the ground, in native MuJoCo (sim2sim's loop):
 
     python experiments/body_clearance.py --policy policies/go1_swaq [--scene stairs]
-        [--difficulty 0.4] [--seconds 10] [--episodes 3] [--json out.json]
+        [--difficulty 0.4] [--seconds 10] [--episodes 3] [--model MJCF] [--json out.json]
 
 Training and sim2sim let only the feet collide (docs/DESIGN.md, "The env"): a thigh, a calf or
 the trunk passes through a riser or a tread as if it were not there. This measures how much the
@@ -12,6 +12,11 @@ body the share of control steps at which one of its geoms is inside the ground (
 and the deepest penetration [m], and the share of steps with one deeper than `--deeper-than`
 (2.5 cm: past the ~2 cm a foot, and so a calf's tip, sinks into the soft contact). A policy that climbs by dragging its calves through the risers
 shows it here; on a real robot, or with those geoms colliding, it would stub them.
+
+One more row, `feet (collision geoms)`, is the feet's own collision geoms: how deep a foot sinks
+into the ground. MuJoCo's soft contact lets a foot that lands at speed sink about its speed times
+the contact's time constant (20 ms by default) before it stops; `--model` runs another MJCF of the
+robot, e.g. the robustness table's `models/stiff_contacts.xml` (10 ms).
 """
 
 from __future__ import annotations
@@ -49,24 +54,32 @@ def body_geoms(model, foot_geoms: set[int]) -> dict[str, list[int]]:
     return dict(out)
 
 
+FEET_ROW = "feet (collision geoms)"
+
+
+def clearance_groups(model, foot_geoms: set[int]) -> dict[str, list[int]]:
+    """The rows of the report: `body_geoms`, and the feet's collision geoms as one more row."""
+    return {**body_geoms(model, foot_geoms), FEET_ROW: sorted(foot_geoms)}
+
+
 def ground_geoms(model) -> list[int]:
     """The scene's geoms: those of the world body."""
     return [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) == 0]
 
 
 def measure(policy: str, scene: str, difficulty: float, seconds: float, episodes: int,
-            deeper_than: float = DEFAULT_DEEPER_THAN) -> dict:
+            deeper_than: float = DEFAULT_DEEPER_THAN, model: str | None = None) -> dict:
     import mujoco
 
     from swaqjax.robots import get_robot
     from swaqjax.sim2sim import Sim2SimConfig, Simulation
 
-    sim = Simulation(policy, None, Sim2SimConfig(scene=scene, difficulty=difficulty, seconds=seconds,
+    sim = Simulation(policy, model, Sim2SimConfig(scene=scene, difficulty=difficulty, seconds=seconds,
                                                  episodes=episodes))
     m, d = sim.model, sim.data
     robot = get_robot(sim.contract["robot"])
     feet = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for group in robot.feet_geoms for n in group}
-    bodies, ground = body_geoms(m, feet), ground_geoms(m)
+    bodies, ground = clearance_groups(m, feet), ground_geoms(m)
     inside = {b: 0 for b in bodies}
     through = {b: 0 for b in bodies}
     deepest = {b: 0.0 for b in bodies}
@@ -84,7 +97,8 @@ def measure(policy: str, scene: str, difficulty: float, seconds: float, episodes
 
     episodes_out = [sim.episode(i, on_step=on_step) for i in range(episodes)]
     return {
-        "policy": policy, "scene": sim.scene.params(), "seconds": seconds, "episodes": episodes,
+        "policy": policy, "model": str(sim.mjcf),
+        "scene": sim.scene.params(), "seconds": seconds, "episodes": episodes,
         "control_steps": steps, "falls": sum(bool(e["fell"]) for e in episodes_out),
         "forward": float(np.mean([e["forward"] for e in episodes_out if e["forward"] is not None])),
         "deeper_than_m": deeper_than,
@@ -113,9 +127,10 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=3)
     p.add_argument("--deeper-than", type=float, default=DEFAULT_DEEPER_THAN,
                    help="[m] a second share: steps with a geom deeper than this inside (default 0.025: past the foot's sink)")
+    p.add_argument("--model", help="another MJCF of the robot (default: the policy's own)")
     p.add_argument("--json", help="write the report here")
     args = p.parse_args(argv)
-    report = measure(args.policy, args.scene, args.difficulty, args.seconds, args.episodes, args.deeper_than)
+    report = measure(args.policy, args.scene, args.difficulty, args.seconds, args.episodes, args.deeper_than, args.model)
     print(format_report(report))
     if args.json:
         with open(args.json, "w") as f:

@@ -271,6 +271,9 @@ def _check_physics(p: PhysicsConfig) -> None:
     _require(p.solver_iterations >= 1, "env.physics.solver_iterations", ">= 1", p.solver_iterations)
     _require(p.ls_iterations >= 1, "env.physics.ls_iterations", ">= 1", p.ls_iterations)
     _require(p.max_speed > 0, "env.physics.max_speed", "> 0 rad/s (m/s)", p.max_speed)
+    # MuJoCo would raise a shorter one to 2 steps without saying so
+    _require(p.contact_timeconst >= 2 * p.sim_dt - 1e-12, "env.physics.contact_timeconst",
+             f">= 2 sim_dt = {2 * p.sim_dt:g} s", p.contact_timeconst)
 
 
 def _check_commands_and_randomization(e: EnvConfig) -> None:

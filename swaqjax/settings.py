@@ -229,6 +229,11 @@ class PhysicsConfig:
     # MJX-JAX under N(0, 1) / N(0, 3^2) open-loop G1 actions peaks at 73 / 153; MJX-Warp's bogus
     # heightfield contacts launch joints at 370-1350 (docs/RESULTS.md, fourteenth session)
     max_speed: float = 300.0
+    # [s] time constant of the feet's contacts (MuJoCo's solref[0]; the feet's geoms take priority
+    # over the terrain's, so their contacts use it alone). 0.02 is MuJoCo's default: a foot landing
+    # at 1-2 m/s sinks 4-10 cm into a tread before it stops; 0.01, the stiffest a 5 ms step
+    # resolves (>= 2 sim_dt), halves that (docs/RESULTS.md, twenty-third session)
+    contact_timeconst: float = 0.02
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them
     nconmax: int = 0  # contact slots
     njmax: int = 0  # constraint rows

@@ -559,11 +559,11 @@ RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoint
 # do from its iteration on, on which no stored array's shape or meaning depends. Not the robot,
 # method, network (the parameters' and carries' shapes), seed (the PRNG key is carried),
 # env.num_envs and ppo.num_steps (what one iteration is: curves would not align), the physics but
-# the solver's iteration counts (they set how far a step converges, not the shape of the carried
-# MJX data) and the terrain (the stored bodies and curriculum tiles are of that grid and model),
-# the observation scales (what the policy's inputs mean)
+# the solver's iteration counts and the feet's contact time constant (how far a step converges and
+# how soft a contact is, not the shape of the carried MJX data), the terrain (the stored bodies and
+# curriculum tiles are of that grid and model), the observation scales (what the policy's inputs mean)
 FORK_MAY_CHANGE = RESUME_MAY_CHANGE + (
-    "env.physics.solver_iterations", "env.physics.ls_iterations",
+    "env.physics.solver_iterations", "env.physics.ls_iterations", "env.physics.contact_timeconst",
     "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.edge_margin",
     "env.terrain.spawn_jitter", "env.noise.level", "env.noise.ang_vel", "env.noise.gravity", "env.noise.joint_pos",
     "env.noise.joint_vel") + tuple(f"ppo.{f.name}" for f in dataclasses.fields(C.PPOConfig) if f.name != "num_steps")

@@ -36,6 +36,13 @@ def test_the_body_is_every_visual_geom_but_the_feet_and_their_pictures():
     assert body_clearance.ground_geoms(model) == [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "ground")]
 
 
+def test_the_feet_are_a_row_of_their_own():
+    model, _, feet = _go1()
+    groups = body_clearance.clearance_groups(model, feet)
+    assert groups[body_clearance.FEET_ROW] == sorted(feet) and len(feet) == 4
+    assert {k: v for k, v in groups.items() if k != body_clearance.FEET_ROW} == body_clearance.body_geoms(model, feet)
+
+
 def test_a_trunk_inside_a_box_has_a_negative_distance_and_a_clear_one_does_not():
     for top, inside in [(0.42, True), (0.2, False)]:  # the trunk's box spans 0.4 +- 0.057 m
         model, data, feet = _go1(top)

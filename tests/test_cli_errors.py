@@ -86,6 +86,10 @@ def test_config_errors_name_the_field_and_what_it_takes():
             C.validate(C.apply_overrides(C.preset(robot), ["env.rewards.only_positive_total=true"]))
     assert C.validate(C.apply_overrides(cfg, clip)).env.rewards.only_positive_total
     assert C.validate(C.apply_overrides(cfg, ["env.rewards.negative_sigma=0.02"])).env.rewards.negative_sigma == 0.02
+    # a contact time constant MuJoCo would silently raise to 2 physics steps
+    with pytest.raises(ValueError, match=r"env\.physics\.contact_timeconst = 0\.005 is invalid: must be >= 2 sim_dt = 0\.01 s"):
+        C.validate(C.apply_overrides(cfg, ["env.physics.contact_timeconst=0.005"]))
+    assert C.validate(C.apply_overrides(cfg, ["env.physics.contact_timeconst=0.01"])).env.physics.contact_timeconst == 0.01
     data = C.to_dict(cfg)
     data["env"]["num_envs"] = "4096"
     with pytest.raises(ValueError, match="env.num_envs = '4096' is invalid: must be a whole number"):

@@ -107,3 +107,43 @@ def test_the_states_cover_ground_stairs_and_a_foot_in_the_air(rollout):
     assert (air[:, 3, 0] & (fz[:, 3, 1:] > 1.0).any(-1)).any()
     # the readout sees friction too (tangential components), with the ground pushing up
     assert np.abs(ref[..., :2]).max() > 1.0 and fz.min() > -1e-3 * np.abs(fz).max()
+
+
+def _drop_penetration(timeconsts: tuple[float, ...], steps: int = 80) -> tuple[np.ndarray, np.ndarray]:
+    """A Go1 spawned on flat ground (level 0) and let fall for `steps` 5 ms physics steps with its
+    motors off, under each of the feet's contact time constants: [len(timeconsts)] the deepest foot contact
+    (m, > 0 inside) and [len(timeconsts), ncon] the solref[0] of the contacts MJX made (all of the feet).
+    One compile: the MJX model is an argument, the models differ only in their values."""
+    from mujoco import mjx
+
+    envs = [LocomotionEnv(get_robot("go1"), apply_overrides(preset("go1", name="smoke"), [
+        "env.num_envs=1", "env.physics.impl=jax", f"env.physics.contact_timeconst={tc}"]).env) for tc in timeconsts]
+    flat = int(np.flatnonzero(envs[0].grid.col_types == 0)[0])
+    data = jax.jit(envs[0].reset_on)(jax.random.key(0), 0, flat).data
+    feet = jnp.asarray(envs[0].em.foot_geoms)
+
+    @jax.jit
+    def drop(model, data):
+        def one(d, _):
+            d = mjx.step(model, d)
+            c = d._impl.contact
+            is_foot = jnp.isin(c.geom[:, 0], feet) | jnp.isin(c.geom[:, 1], feet)
+            return d, (jnp.where(is_foot, -c.dist, -jnp.inf).max(), jnp.where(is_foot, c.solref[:, 0], jnp.nan))
+        return jax.lax.scan(one, data, None, length=steps)[1]
+
+    deepest, solref = [], []
+    for env in envs:
+        depth, ref = drop(env.em.mjx_model, data)
+        deepest.append(float(depth.max()))
+        solref.append(np.asarray(ref)[-1])
+    return np.array(deepest), np.array(solref)
+
+
+def test_the_feet_contact_time_constant_is_what_mjx_uses_and_a_stiffer_one_sinks_less():
+    """env.physics.contact_timeconst reaches MJX's foot contacts alone (the foot geoms' priority over
+    the terrain's), and a 10 ms contact stops a landing robot shallower than MuJoCo's 20 ms."""
+    deepest, solref = _drop_penetration((0.02, 0.01))
+    np.testing.assert_allclose(solref[0], 0.02, rtol=1e-6)
+    np.testing.assert_allclose(solref[1], 0.01, rtol=1e-6)
+    assert deepest[0] > 0.002  # the feet do sink at 20 ms
+    assert deepest[1] < 0.6 * deepest[0], deepest

@@ -307,9 +307,39 @@ def test_robustness_table(tiny_policy, tmp_path):
     np.testing.assert_allclose(model("damping_x2").dof_damping[dofs], contract["pd"]["kd"])  # ours had none
     assert model("friction_0.5").geom("FR_foot").friction[0] == 0.5
     assert model("timestep_2ms").opt.timestep == 0.002
+    stiff = model("stiff_contacts")
+    assert stiff.geom("FR_foot").solref[0] == 0.01 and stiff.geom("FR_foot").priority > 0
     servo = model("position_servos")
     a = servo.actuator("FR_thigh_joint").id
     assert servo.actuator_biasprm[a, 1] == -contract["pd"]["kp"][1] and servo.actuator_biasprm[a, 2] == -0.5
+
+
+def _foot_contact_on_a_plane(model: mujoco.MjModel) -> mujoco.MjContact:
+    """The FR foot's contact with the ground plane of `model` after lowering the robot in its home
+    pose until that foot is 1 cm into z = 0."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    foot = model.geom("FR_foot").id
+    mujoco.mj_kinematics(model, data)
+    data.qpos[2] -= data.geom_xpos[foot][2] - model.geom_size[foot][0] + 0.01  # the foot 1 cm into z = 0
+    mujoco.mj_forward(model, data)
+    (contact,) = [data.contact[i] for i in range(data.ncon) if foot in (data.contact[i].geom1, data.contact[i].geom2)]
+    return contact
+
+
+def test_stiff_contacts_reach_the_foot_contacts_not_only_the_geoms(tiny_policy, tmp_path):
+    """The stiff_contacts copy makes a foot's contact with the ground take its 10 ms time constant
+    (its priority beats the ground's solref mix); the nominal copy keeps MuJoCo's 20 ms."""
+    contract = read_contract(tiny_policy)
+    perturbations = {p.name: p for p in robustness.PERTURBATIONS}
+    models = {}
+    for name in ("nominal", "stiff_contacts"):
+        path = robustness.write_perturbed(get_robot("go1").mjcf_path, perturbations[name], contract, tmp_path / f"{name}.xml")
+        spec = mujoco.MjSpec.from_file(str(path))
+        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1], contype=0, conaffinity=1)
+        models[name] = spec.compile()
+    assert _foot_contact_on_a_plane(models["nominal"]).solref[0] == pytest.approx(0.02)
+    assert _foot_contact_on_a_plane(models["stiff_contacts"]).solref[0] == pytest.approx(0.01)
 
 
 def test_video_of_episode_0(tiny_policy, tmp_path, monkeypatch):

@@ -858,11 +858,13 @@ def test_a_fork_may_change_every_ppo_setting_but_num_steps():
 
 
 def test_a_fork_may_change_the_solvers_iterations_but_not_the_physics_step():
-    """The G1 at solver 2 / 4 forked from a 4 / 8 run (g1_s24_f670 from g1_swaq_f0); the rest of
-    env.physics stays refused."""
+    """The G1 at solver 2 / 4 forked from a 4 / 8 run (g1_s24_f670 from g1_swaq_f0), and with
+    stiffer foot contacts; the rest of env.physics stays refused."""
     g1 = C.apply_overrides(C.preset("g1", name="smoke"), ["env.physics.solver_iterations=4", "env.physics.ls_iterations=8"])
     faster = C.apply_overrides(g1, ["env.physics.solver_iterations=2", "env.physics.ls_iterations=4"])
     assert T.check_fork_config(g1, faster) == {"env.physics.solver_iterations": (4, 2), "env.physics.ls_iterations": (8, 4)}
+    stiffer = C.apply_overrides(g1, ["env.physics.contact_timeconst=0.01"])
+    assert T.check_fork_config(g1, stiffer) == {"env.physics.contact_timeconst": (0.02, 0.01)}
     with pytest.raises(ValueError, match="env.physics.sim_dt cannot change in a fork"):
         T.check_fork_config(g1, C.apply_overrides(g1, ["env.physics.sim_dt=0.004"]))
 

@@ -11,6 +11,12 @@ on every scene asked for, `episodes` episodes each:
     armature_x2          the joints' armature x 2
     friction_0.5 / 1.2   sliding friction of every robot geom that can collide (the feet)
     timestep_2ms         a 2 ms physics step (10 PD steps per 20 ms control step instead of 4)
+    stiff_contacts       the feet's contacts with a 10 ms time constant instead of MuJoCo's default
+                         20 ms (training's): a landing foot stops within about half the depth.
+                         At 20 ms a swing foot that lands at 1-2 m/s sinks 4-10 cm into a tread
+                         before it stops (docs/RESULTS.md, twenty-third session); a real foot
+                         stops within millimetres. 10 ms is the stiffest a 5 ms step resolves
+                         (MuJoCo raises a time constant below 2 steps to 2 steps)
     position_servos      motors replaced by MuJoCo position servos (kp, kv = the contract's kp, kd,
                          force range +-torque_limit), driven directly: MuJoCo's PD, not sim2sim's
     position_servos_pd   the same servo MJCF, which sim2sim turns back into motors with its own
@@ -97,6 +103,20 @@ def timestep(dt: float) -> Callable[[mujoco.MjSpec, dict], None]:
     return edit
 
 
+def contact_timeconst(timeconst: float) -> Callable[[mujoco.MjSpec, dict], None]:
+    """Every robot geom that can collide gets `solref = (timeconst [s], its damping ratio)` and a
+    higher priority than the ground's (0), so that its contacts take its solref alone rather
+    than the mix of both geoms' (MuJoCo's solmix rule)."""
+    def edit(spec: mujoco.MjSpec, contract: dict) -> None:
+        colliding = [g for g in spec.geoms if g.contype or g.conaffinity]
+        if not colliding:
+            raise ContractError("the MJCF has no geom that can collide (contype / conaffinity all 0)")
+        for g in colliding:
+            g.solref = [timeconst, g.solref[1]]
+            g.priority = max(int(g.priority), 1)
+    return edit
+
+
 def position_servos(spec: mujoco.MjSpec, contract: dict) -> None:
     """Every actuator of a policy joint becomes a position servo with the contract's PD gains."""
     pd = contract["pd"]
@@ -125,6 +145,8 @@ PERTURBATIONS: tuple[Perturbation, ...] = (
     Perturbation("friction_0.5", "foot sliding friction 0.5 (training: 0.5-1.2, nominal 1)", foot_friction(0.5)),
     Perturbation("friction_1.2", "foot sliding friction 1.2", foot_friction(1.2)),
     Perturbation("timestep_2ms", "2 ms physics step (10 PD steps per control step)", timestep(0.002)),
+    Perturbation("stiff_contacts", "foot contacts with a 10 ms time constant (training: MuJoCo's 20 ms)",
+                 contact_timeconst(0.01)),
     Perturbation("position_servos", "MuJoCo position servos (kp, kv = kd) instead of motors and sim2sim's PD",
                  position_servos, actuation="servo"),
     Perturbation("position_servos_pd", "the servo MJCF driven by sim2sim's own PD (must equal nominal)",

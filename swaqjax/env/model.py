@@ -87,10 +87,23 @@ def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -
     for geom in spec.geoms:
         if geom.name == "terrain":
             geom.friction = [TERRAIN_FRICTION, 0.005, 0.0001]
-    add_contact_sensors(spec, [g for foot in robot.feet_geoms for g in foot])
+    feet = [g for foot in robot.feet_geoms for g in foot]
+    set_foot_contacts(spec, feet, physics.contact_timeconst)
+    add_contact_sensors(spec, feet)
     m = spec.compile()
     _options(m, physics)
     return m
+
+
+def set_foot_contacts(spec: mujoco.MjSpec, geoms: list[str], timeconst: float) -> None:
+    """The feet's contacts take `timeconst` [s] (solref[0], damping ratio kept): each foot geom
+    gets it and priority 1 over the terrain's 0, so MuJoCo (and MJX) use the foot's solref and
+    friction alone instead of mixing both geoms' (the friction is the foot's either way: the
+    terrain's is ~0 and MuJoCo's mix takes the max)."""
+    for name in geoms:
+        g = spec.geom(name)
+        g.solref = [timeconst, g.solref[1]]
+        g.priority = 1
 
 
 def contact_sensor_name(geom: str) -> str:
