@@ -234,6 +234,10 @@ class PhysicsConfig:
     # at 1-2 m/s sinks 4-10 cm into a tread before it stops; 0.01, the stiffest a 5 ms step
     # resolves (>= 2 sim_dt), halves that (docs/RESULTS.md, twenty-third session)
     contact_timeconst: float = 0.02
+    # the legs collide with the terrain too (RobotSpec.leg_capsules: thighs and shins / calves),
+    # not only the feet: a leg cannot pass through a riser. More contact pairs, a slower step; it
+    # changes the MJX data's shapes, so a fork cannot switch it
+    leg_collisions: bool = False
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them
     nconmax: int = 0  # contact slots
     njmax: int = 0  # constraint rows

@@ -147,3 +147,49 @@ def test_the_feet_contact_time_constant_is_what_mjx_uses_and_a_stiffer_one_sinks
     np.testing.assert_allclose(solref[1], 0.01, rtol=1e-6)
     assert deepest[0] > 0.002  # the feet do sink at 20 ms
     assert deepest[1] < 0.6 * deepest[0], deepest
+
+
+def _collapse(leg_collisions: bool, steps: int = 120) -> tuple[float, int, float]:
+    """A Go1 spawned on flat ground (level 0) with its motors off, `steps` 5 ms physics steps:
+    the lowest point of its legs' capsules (`RobotSpec.leg_capsules`, m relative to the ground,
+    < 0 inside, whether or not they collide), the number of leg collision geoms in the model, and
+    the largest vertical force the feet's readout saw [N]."""
+    from mujoco import mjx
+
+    from swaqjax.env.model import LEG_SUFFIX
+
+    robot = get_robot("go1")
+    env = LocomotionEnv(robot, apply_overrides(preset("go1", name="smoke"), [
+        "env.num_envs=1", "env.physics.impl=jax", f"env.physics.leg_collisions={str(leg_collisions).lower()}"]).env)
+    m = env.em.mj_model
+    n_legs = sum((m.geom(g).name or "").endswith(LEG_SUFFIX) for g in range(m.ngeom))
+    bodies = jnp.asarray([m.body(b).id for b, _, _ in robot.leg_capsules])
+    ends = jnp.asarray([np.reshape(fromto, (2, 3)) for _, fromto, _ in robot.leg_capsules])  # [k, 2, 3]
+    radii = jnp.asarray([r for _, _, r in robot.leg_capsules])
+    flat = int(np.flatnonzero(env.grid.col_types == 0)[0])
+    data = jax.jit(env.reset_on)(jax.random.key(0), 0, flat).data
+    ground = float(terrain_height(env.terrain, data.qpos[None, :2])[0])
+
+    @jax.jit
+    def collapse(data):
+        def one(d, _):
+            d = mjx.step(env.em.mjx_model, d)
+            world = d.xpos[bodies][:, None] + jnp.einsum("kij,kej->kei", d.xmat[bodies], ends)  # [k, 2, 3]
+            return d, ((world[..., 2].min(-1) - radii).min(), env._foot_forces(d)[:, 2].max())
+        return jax.lax.scan(one, data, None, length=steps)[1]
+
+    lowest, fz = collapse(data)
+    return float(lowest.min()) - ground, n_legs, float(fz.max())
+
+
+def test_leg_collisions_stop_the_legs_at_the_ground_and_leave_the_foot_forces_the_feet():
+    """env.physics.leg_collisions: a Go1 whose motors are off folds its legs onto flat ground. With
+    feet-only collisions its calves and thighs sink through it; with the leg capsules colliding
+    they stop at its surface (within the soft contact's give). The feet's readout still sees only
+    the feet (their sensors), loaded as before."""
+    sunk, n_feet_only, fz_feet = _collapse(False)
+    held, n_legs, fz_legs = _collapse(True)
+    assert n_feet_only == 0 and n_legs == len(get_robot("go1").leg_capsules) == 8
+    assert sunk < -0.04, sunk
+    assert held > -0.02, held
+    assert fz_feet > 20.0 and fz_legs > 20.0

@@ -867,6 +867,8 @@ def test_a_fork_may_change_the_solvers_iterations_but_not_the_physics_step():
     assert T.check_fork_config(g1, stiffer) == {"env.physics.contact_timeconst": (0.02, 0.01)}
     with pytest.raises(ValueError, match="env.physics.sim_dt cannot change in a fork"):
         T.check_fork_config(g1, C.apply_overrides(g1, ["env.physics.sim_dt=0.004"]))
+    with pytest.raises(ValueError, match="env.physics.leg_collisions cannot change in a fork"):  # the data's shapes
+        T.check_fork_config(g1, C.apply_overrides(g1, ["env.physics.leg_collisions=true"]))
 
 
 def test_fork_refusals_name_what_is_wrong(run_a, tmp_path, capsys):

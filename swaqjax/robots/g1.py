@@ -77,4 +77,9 @@ G1 = RobotSpec(
     splay_joints=tuple(f"{side}_hip_{j}_joint" for side in ("left", "right") for j in ("roll", "yaw")),
     command_overrides=(("lin_vel_x", (0.0, 1.0)), ("lin_vel_y", (0.0, 0.0))),
     physics_overrides=(("solver_iterations", 2), ("ls_iterations", 4)),
+    # thigh (hip yaw link to the knee, 0.194 m) and shin (knee to the ankle, 0.3 m) along the links'
+    # capsules, the shin's ending 10 cm above the sole
+    leg_capsules=tuple(cap for side in ("left", "right") for cap in (
+        (f"{side}_hip_yaw_link", (-0.012, 0.0, -0.027, -0.066, 0.0, -0.150), 0.03),
+        (f"{side}_knee_link", (0.0, 0.0, -0.04, 0.0, 0.0, -0.22), 0.03))),
 )

@@ -72,4 +72,8 @@ GO1 = RobotSpec(
     reward_overrides=(("feet_flat_orientation", 0.0),),
     physics_overrides=(("solver_iterations", 2), ("ls_iterations", 4)),
     splay_joints=tuple(f"{leg}_hip_joint" for leg in _LEGS),  # abduction
+    # thigh and calf along their boxes (hip to knee, knee to foot: 0.213 m each), the calf's ending
+    # 1.1 cm above the foot sphere
+    leg_capsules=tuple((f"{leg}_{part}", (0.0, 0.0, z0, 0.0, 0.0, z1), r) for leg in _LEGS
+                       for part, z0, z1, r in (("thigh", -0.03, -0.19, 0.02), ("calf", -0.02, -0.17, 0.012))),
 )

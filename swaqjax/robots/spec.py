@@ -49,6 +49,9 @@ class RobotSpec:
     # this robot's PhysicsConfig fields that differ from the defaults (the solver's iterations)
     physics_overrides: tuple[tuple[str, int | float | str], ...] = ()
     splay_joints: tuple[str, ...] = ()  # the hip roll / yaw (abduction) joints: the `hip_pos` term's
+    # collision capsules of the legs, (body, fromto [x0, y0, z0, x1, y1, z1] m in the body frame,
+    # radius m), added only under `env.physics.leg_collisions` (docs/DESIGN.md, "The env")
+    leg_capsules: tuple[tuple[str, tuple[float, ...], float], ...] = ()
 
     @property
     def num_joints(self) -> int:
