@@ -114,9 +114,11 @@ def init_state(tr: Trainer, key: jax.Array, tiles: tuple[jax.Array, jax.Array] |
     keys = jax.random.split(k_env, n)
     env_state = jax.vmap(tr.env.reset)(keys) if tiles is None else jax.vmap(tr.env.reset_on)(keys, *tiles)
     # rsl_rl's init_at_random_ep_len: spread the first time-outs over an episode, so resets
-    # (and the curriculum) do not all happen in the same iteration
+    # (and the curriculum) do not all happen in the same iteration. Those shortened first episodes
+    # do not move the curriculum (`LocoInfo.judged`): legged_gym's rule would demote them for the
+    # distance a whole episode asks for (after a portable restore: ~0.3 levels for ~100 iterations)
     steps = jax.random.randint(k_len, (n,), 0, cfg.env.physics.episode_steps)
-    env_state = env_state.replace(info=env_state.info.replace(step=steps))
+    env_state = env_state.replace(info=env_state.info.replace(step=steps, judged=steps == 0))
     obs_dim = {k: v.shape[-1] for k, v in env_state.obs.items()}
     a_carry = tr.policy.actor.initialize_carry(n)
     c_carry = tr.policy.critic.initialize_carry(n)
@@ -345,7 +347,8 @@ def portable_view(ts: TrainState) -> dict:
 def from_portable_view(tr: Trainer, view: dict) -> TrainState:
     """A train state from a portable view: its learner, key and iteration, every env on a new
     episode of its stored tile with zero recurrent state (as at the start of a run, episode
-    lengths spread; rsl_rl's resume does the same, without the tiles)."""
+    lengths spread, and those first episodes not judged by the curriculum; rsl_rl's resume does
+    the same, without the tiles)."""
     k_env, k_run = jax.random.split(view["rng"])
     fresh = init_state(tr, k_env, tiles=(view["level"], view["col"]))
     return fresh.replace(params=view["params"], opt_state=view["opt_state"], target_stats=view["target_stats"],
@@ -417,10 +420,17 @@ def _base_yaw(env_state) -> jax.Array:
     return yaw_of(jnp.moveaxis(env_state.data["qpos"][..., 3:7], -1, 0))  # yaw_of reads q[0] .. q[3]
 
 
+def _judged(env_state) -> jax.Array:
+    """[...] bool, all True: the episodes of a checkpoint written before `judged` existed are
+    judged as they were when it was written."""
+    return jnp.ones_like(env_state.info["step"], bool)
+
+
 # `LocoInfo` fields added after full checkpoints were written, and how a restore fills each from
 # the restored env state: the heading an env steers to is the one its robot faces (it walks on
-# straight until its next command resample draws one; unused where env.commands.heading is off)
-LATER_INFO_FIELDS = {"heading": _base_yaw}
+# straight until its next command resample draws one; unused where env.commands.heading is off);
+# every episode is judged
+LATER_INFO_FIELDS = {"heading": _base_yaw, "judged": _judged}
 
 
 def restore_view(tr: Trainer, ckpt: Checkpointer, iteration: int | None = None) -> TrainState | dict:

@@ -48,6 +48,11 @@ class LocoInfo:
     feet_air_time: jax.Array  # [nf] s since each foot last touched the ground
     episode_return: jax.Array  # [] sum of rewards so far in this episode
     domain: DomainParams
+    # [] bool: the curriculum moves this env's level when the episode ends. False for an episode
+    # that began part-way through (a run's start or a portable restore spreads the first time-outs):
+    # judged against the distance a whole episode's commands ask for, it would be demoted for the
+    # time it never had
+    judged: jax.Array
 
 
 @struct.dataclass

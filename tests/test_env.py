@@ -302,6 +302,20 @@ def test_tipped_over_robot_terminates_and_respawns_on_its_new_tile(sim):
     assert not np.any(_np(out.info.domain.kp) == _np(s.info.domain.kp)), "no new domain drawn at reset"
 
 
+def test_an_episode_begun_part_way_does_not_move_the_curriculum(sim):
+    """The first episodes of a run (or after a portable restore) begin part-way through, their
+    time-outs spread (`LocoInfo.judged` False): one that ends having walked nothing keeps its
+    level, where a whole episode's end is demoted as legged_gym's rule says."""
+    levels = np.array([1, 2, 3, 4, 1, 2, 3, 4])
+    judged = np.array([True, False] * (N // 2))
+    s = sim.standing(2, levels, np.arange(N), command=(1.0, 0.0, 0.0))  # commanded 20 m, walks ~0 m
+    s = s.replace(info=s.info.replace(judged=jnp.asarray(judged)))
+    out = sim.step(_set_qpos(s, slice(3, 7), UPSIDE_DOWN), sim.zeros())
+    assert bool(out.terminated.all())
+    np.testing.assert_array_equal(_np(out.info.level), np.where(judged, levels - 1, levels))
+    assert _np(out.info.judged).all()  # the next episodes are whole ones
+
+
 # ====================================================================================== 4. truncation
 def test_a_failed_physics_step_terminates_with_the_penalty_alone_and_is_counted(sim):
     """A state launched at thousands of rad/s (what a bogus metres-deep contact of MJX-Warp's

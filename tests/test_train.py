@@ -329,13 +329,14 @@ def test_a_checkpoint_from_before_a_new_env_metric_resumes_to_the_same_run(run_a
 
 
 def test_a_checkpoint_from_before_the_heading_field_restores_with_the_robots_own_heading(run_a, trainer, tmp_path):
-    """Iteration 2 of run A saved without the env's `info.heading` (a checkpoint of an older
-    swaqjax): it restores with each env's heading set to the yaw its robot faces, everything else
-    as stored, and the run trains on from it."""
+    """Iteration 2 of run A saved without the env's `info.heading` and `info.judged` (a checkpoint
+    of an older swaqjax): it restores with each env's heading set to the yaw its robot faces and
+    every episode judged, everything else as stored, and the run trains on from it."""
     view = T.checkpoint_view(run_a.ts)
     old = _restore(run_a.dir, view, 2)
     info = {f.name: getattr(old.env_state.info, f.name) for f in dataclasses.fields(old.env_state.info)}
     stored_heading = info.pop("heading")
+    stored_judged = info.pop("judged")
     run_dir = tmp_path / "old"
     shutil.copytree(run_a.dir, run_dir, ignore=shutil.ignore_patterns("checkpoints"))
     with Checkpointer(run_dir, keep=_CFG.keep_checkpoints) as ck:
@@ -346,7 +347,8 @@ def test_a_checkpoint_from_before_the_heading_field_restores_with_the_robots_own
     yaw = np.arctan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2))
     np.testing.assert_allclose(np.asarray(got.env_state.info.heading), yaw, atol=1e-6)
     assert not np.allclose(np.asarray(stored_heading), yaw)  # filled from the robot, not restored
-    _assert_bitwise(got.env_state.info.replace(heading=stored_heading), old.env_state.info)
+    assert np.asarray(got.env_state.info.judged).all()
+    _assert_bitwise(got.env_state.info.replace(heading=stored_heading, judged=stored_judged), old.env_state.info)
     _assert_bitwise(got.params, old.params)
     T.train(_CFG, run_dir, resume=True, **_quiet())
     assert [r["iteration"] for r in read_metrics(run_dir / "metrics.jsonl")] == [0, 1, 2, 3]

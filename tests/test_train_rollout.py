@@ -150,6 +150,16 @@ def test_replay_reproduces_rollout_log_probs_and_values(trainer, rollouts):
     assert abs(float(parts["ppo/kl"])) < 1e-8
 
 
+def test_a_fresh_state_spreads_its_first_episodes_and_does_not_judge_them(trainer):
+    """init_state (a run's start, and a portable restore through from_portable_view) begins each
+    env part-way through an episode, and exactly those shortened episodes are not judged by the
+    curriculum (test_env.py: an unjudged end keeps its level)."""
+    info = T.init_state(trainer, jax.random.key(11)).env_state.info
+    step, judged = np.asarray(info.step), np.asarray(info.judged)
+    assert (step > 0).any()
+    np.testing.assert_array_equal(judged, step == 0)
+
+
 # ----------------------------------------------------------------------------------- gradient isolation
 
 

@@ -190,6 +190,7 @@ class LocomotionEnv(Env):
             feet_air_time=jnp.zeros(self.robot.num_feet),
             episode_return=jnp.zeros(()),
             domain=dr.sample_domain(k_dom, self.em, r),
+            judged=jnp.ones((), bool),
         )
 
     def reset(self, rng: jax.Array) -> EnvState:
@@ -408,11 +409,11 @@ class LocomotionEnv(Env):
         """(data, info) of the next step: where `done`, the curriculum update, then a fresh
         episode on the (new) tile; elsewhere the stepped state (`qpos`, `qvel`, `stepped`). An
         episode ended by a failed physics step keeps its level: where a launched robot landed
-        says nothing of how it walked."""
+        says nothing of how it walked; so does one that was not `judged` (it began part-way)."""
         distance = jnp.linalg.norm(s.base.pos[:2] - info.origin[:2])
         command_distance = jnp.linalg.norm(info.command[:2]) * self.cfg.physics.episode_length_s
         level = update_levels(
-            k_curr, info.level[None], distance[None], command_distance[None], (done & s.valid)[None],
+            k_curr, info.level[None], distance[None], command_distance[None], (done & s.valid & info.judged)[None],
             tile_size=self.cfg.terrain.tile_size, num_levels=self.grid.num_levels)[0]
         k_spawn, k_info = jax.random.split(k_reset)
         r_qpos, r_qvel, r_origin = self._spawn(k_spawn, level, info.col)
