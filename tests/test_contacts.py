@@ -156,7 +156,7 @@ def _collapse(leg_collisions: bool, steps: int = 120) -> tuple[float, int, float
     the largest vertical force the feet's readout saw [N]."""
     from mujoco import mjx
 
-    from swaqjax.env.model import LEG_SUFFIX
+    from swaqjax.robots.collision import LEG_SUFFIX
 
     robot = get_robot("go1")
     env = LocomotionEnv(robot, apply_overrides(preset("go1", name="smoke"), [

@@ -309,6 +309,10 @@ def test_robustness_table(tiny_policy, tmp_path):
     assert model("timestep_2ms").opt.timestep == 0.002
     stiff = model("stiff_contacts")
     assert stiff.geom("FR_foot").solref[0] == 0.01 and stiff.geom("FR_foot").priority > 0
+    legs = model("leg_collisions")
+    assert legs.ngeom == nominal.ngeom + len(get_robot("go1").leg_capsules)
+    calf = legs.geom("FR_calf_leg")
+    assert calf.contype[0] == 1 and calf.conaffinity[0] == 0 and legs.body(calf.bodyid[0]).name == "FR_calf"
     servo = model("position_servos")
     a = servo.actuator("FR_thigh_joint").id
     assert servo.actuator_biasprm[a, 1] == -contract["pd"]["kp"][1] and servo.actuator_biasprm[a, 2] == -0.5

@@ -17,6 +17,10 @@ on every scene asked for, `episodes` episodes each:
                          before it stops (docs/RESULTS.md, twenty-third session); a real foot
                          stops within millimetres. 10 ms is the stiffest a 5 ms step resolves
                          (MuJoCo raises a time constant below 2 steps to 2 steps)
+    leg_collisions       the thighs and shins / calves collide with the ground too (capsules of
+                         `RobotSpec.leg_capsules`, with friction), where training and the MJCF
+                         let only the feet touch it: does the policy still climb when a shin
+                         meets a riser, as on a real robot
     position_servos      motors replaced by MuJoCo position servos (kp, kv = the contract's kp, kd,
                          force range +-torque_limit), driven directly: MuJoCo's PD, not sim2sim's
     position_servos_pd   the same servo MJCF, which sim2sim turns back into motors with its own
@@ -117,6 +121,18 @@ def contact_timeconst(timeconst: float) -> Callable[[mujoco.MjSpec, dict], None]
     return edit
 
 
+def leg_collisions(spec: mujoco.MjSpec, contract: dict) -> None:
+    """The robot's leg capsules (`RobotSpec.leg_capsules` of the contract's robot, in its bodies'
+    frames) as geoms that collide with the ground, with MuJoCo's default contact and friction."""
+    from swaqjax.robots import get_robot
+    from swaqjax.robots.collision import add_leg_capsules
+
+    try:
+        add_leg_capsules(spec, get_robot(contract["robot"]))
+    except ValueError as e:
+        raise ContractError(str(e)) from None
+
+
 def position_servos(spec: mujoco.MjSpec, contract: dict) -> None:
     """Every actuator of a policy joint becomes a position servo with the contract's PD gains."""
     pd = contract["pd"]
@@ -147,6 +163,8 @@ PERTURBATIONS: tuple[Perturbation, ...] = (
     Perturbation("timestep_2ms", "2 ms physics step (10 PD steps per control step)", timestep(0.002)),
     Perturbation("stiff_contacts", "foot contacts with a 10 ms time constant (training: MuJoCo's 20 ms)",
                  contact_timeconst(0.01)),
+    Perturbation("leg_collisions", "thighs and shins collide with the ground (training: the feet only)",
+                 leg_collisions),
     Perturbation("position_servos", "MuJoCo position servos (kp, kv = kd) instead of motors and sim2sim's PD",
                  position_servos, actuation="servo"),
     Perturbation("position_servos_pd", "the servo MJCF driven by sim2sim's own PD (must equal nominal)",

@@ -24,6 +24,7 @@ from mujoco import mjx
 from swaqjax.settings import PhysicsConfig
 from swaqjax.env.backend import Capacity, capacity_bound, put_model
 from swaqjax.robots import load_spec
+from swaqjax.robots.collision import add_leg_capsules
 from swaqjax.robots.spec import RobotSpec
 from swaqjax.terrain import TerrainGrid, add_hfield
 
@@ -90,7 +91,9 @@ def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -
     feet = [g for foot in robot.feet_geoms for g in foot]
     set_foot_contacts(spec, feet, physics.contact_timeconst)
     if physics.leg_collisions:
-        add_leg_capsules(spec, robot, physics.contact_timeconst)
+        # frictionless (condim 1): a leg that meets a riser is stopped, not held, with one
+        # constraint row per contact instead of a pyramid's four; the feet's time constant
+        add_leg_capsules(spec, robot, condim=1, priority=1, solref=(physics.contact_timeconst, 1.0))
     add_contact_sensors(spec, feet)
     m = spec.compile()
     _options(m, physics)
@@ -106,28 +109,6 @@ def set_foot_contacts(spec: mujoco.MjSpec, geoms: list[str], timeconst: float) -
         g = spec.geom(name)
         g.solref = [timeconst, g.solref[1]]
         g.priority = 1
-
-
-LEG_SUFFIX = "_leg"  # a leg collision capsule is named <body>_leg
-
-
-def add_leg_capsules(spec: mujoco.MjSpec, robot: RobotSpec, timeconst: float) -> list[str]:
-    """`robot.leg_capsules` as collision geoms (group 3, colliding with the terrain only, as the
-    feet: contype 1, conaffinity 0; their contacts take `timeconst`), frictionless (condim 1: a
-    leg that meets a riser is stopped, not held, with one constraint row per contact instead of
-    a pyramid's four); returns their names. No contact sensor: the foot forces stay the feet's."""
-    if not robot.leg_capsules:
-        raise ValueError(f"env.physics.leg_collisions: robot {robot.name} defines no leg capsules (RobotSpec.leg_capsules)")
-    names = []
-    for body, fromto, radius in robot.leg_capsules:
-        b = spec.body(body)
-        if b is None:
-            raise ValueError(f"robot {robot.name}: leg capsule body {body!r} not in {robot.mjcf_path}")
-        names.append(body + LEG_SUFFIX)
-        b.add_geom(name=names[-1], type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=list(fromto), size=[radius, 0, 0],
-                   contype=1, conaffinity=0, condim=1, group=3, priority=1, solref=[timeconst, 1.0],
-                   rgba=[0.9, 0.5, 0.1, 0.5])
-    return names
 
 
 def contact_sensor_name(geom: str) -> str:
