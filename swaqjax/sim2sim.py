@@ -67,6 +67,10 @@ class Sim2SimConfig:
     joint_noise: float = 0.05  # [rad] U(+-) on the spawn joint angles (episode i draws with seed + i)
     actuation: str = "auto"  # "auto": sim2sim's PD (servos replaced); "servo": the MJCF's position servos
     timestep: float | None = None  # physics step [s]; None: the MJCF's own
+    # the yaw-rate command steers back to the spawn heading every control step, as training's
+    # heading commands do (clip(k * wrap(heading - yaw), yaw-rate range), k from the policy's
+    # config.json), instead of the fixed yaw rate of `command`
+    hold_heading: bool = False
 
     def check(self) -> "Sim2SimConfig":
         if self.scene not in SCENES:
@@ -139,6 +143,8 @@ class Simulation:
         last, phase = np.zeros(len(b.joint_names)), 0.0
         errs = {"vx": 0.0, "vy": 0.0, "wz": 0.0, "vx_sum": 0.0, "wz_sum": 0.0, "n": 0}
         yaw = _yaw(base_rotation(d, b.base_body))
+        heading = yaw  # the spawn heading, held under cfg.hold_heading
+        gain = heading_gain(self.folder, self.contract) if cfg.hold_heading else None
         turned = 0.0  # [rad] the base's heading change, unwrapped step by step
         record_qpos = trace is not None and index == 0
         if record_qpos:
@@ -146,6 +152,8 @@ class Simulation:
         steps, fall_time = 0, None
         clipped = np.zeros(len(b.joint_names))  # control steps with |action| beyond the clip, per joint
         for k in range(self.steps):
+            if gain is not None:
+                command[2] = heading_yaw_rate(heading, yaw, *gain)
             obs = self.builder(d, command, last, phase, self.scene.ground)
             action = self.policy.step(obs)
             if trace is not None:
@@ -214,6 +222,7 @@ class Simulation:
             "model": str(self.mjcf),
             "scene": self.scene.params(),
             "command": [float(x) for x in self.cfg.command],
+            "hold_heading": bool(self.cfg.hold_heading),
             "seconds": float(self.cfg.seconds),
             "control_dt": self.dt,
             "joint_noise": self.cfg.joint_noise,
@@ -295,6 +304,26 @@ def view(policy_dir: Path | str, mjcf: Path | str | None, cfg: Sim2SimConfig) ->
 # ----------------------------------------------------------------------------------- CLI
 
 
+def heading_yaw_rate(heading: float, yaw: float, stiffness: float, lo: float, hi: float) -> float:
+    """[rad/s] the yaw-rate command that steers a base facing `yaw` to `heading` [rad], as the
+    training env's heading commands do (env/commands.steer): clip(stiffness * wrap(heading - yaw))."""
+    return float(np.clip(stiffness * _wrap(heading - yaw), lo, hi))
+
+
+def heading_gain(folder: Path, contract: dict) -> tuple[float, float, float]:
+    """(stiffness [1/s], lo, hi [rad/s]) of the training's heading commands: the stiffness from the
+    policy folder's config.json (CommandConfig's default 0.5 where it has none), the clip from the
+    contract's yaw-rate range."""
+    import json
+
+    stiffness = 0.5
+    path = folder / "config.json"
+    if path.is_file():
+        stiffness = float(json.loads(path.read_text()).get("env", {}).get("commands", {}).get("heading_stiffness", 0.5))
+    lo, hi = contract["commands"]["ranges"]["ang_vel_yaw"]
+    return stiffness, float(lo), float(hi)
+
+
 def _yaw(rot: np.ndarray) -> float:
     """[rad] heading of a base rotation matrix (its x axis in the world's xy plane)."""
     return float(np.arctan2(rot[1, 0], rot[0, 0]))
@@ -320,7 +349,9 @@ def format_report(report: dict) -> str:
     sc = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in report["scene"].items())
     lines = [
         f"{report['robot']} / {report['method']} from {report['policy']} in plain MuJoCo ({report['model']})",
-        f"scene: {sc}; command {report['command']}; {report['seconds']:g} s per episode; physics "
+        f"scene: {sc}; command {report['command'][:2] if report.get('hold_heading') else report['command']}"
+        f"{', the yaw rate holding the spawn heading' if report.get('hold_heading') else ''}; "
+        f"{report['seconds']:g} s per episode; physics "
         f"{b['timestep'] * 1000:g} ms x {b['substeps']} per {report['control_dt'] * 1000:g} ms control step; "
         f"actuation {b['mode']} ({', '.join(sorted(set(b['actuators_found'].values())))} in the MJCF)",
     ]
@@ -328,7 +359,8 @@ def format_report(report: dict) -> str:
     lines.append(f"summary: {s['falls']}/{s['episodes']} fell; distance {_fmt(s['distance'], '.2f')} m, forward "
                  f"{_fmt(s['forward'], '.2f')} m, v_x error {_fmt(s['vx_error'], '.3f')} m/s (v_x "
                  f"{_fmt(s['vx_mean'], '.3f')}), turned {_fmt(s['turned'], '+.2f')} rad (yaw rate "
-                 f"{_fmt(s['yaw_rate_mean'], '+.3f')} rad/s against {report['command'][2]:g}), "
+                 f"{_fmt(s['yaw_rate_mean'], '+.3f')} rad/s against "
+                 f"{'the heading hold' if report.get('hold_heading') else format(report['command'][2], 'g')}), "
                  f"{report['timing']['realtime_factor']:.1f}x real time")
     stuck = saturated_joints(report)
     if stuck:
@@ -356,6 +388,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--actuation", default="auto", choices=R.ACTUATIONS,
                    help="auto: sim2sim's PD (position servos are replaced); servo: the MJCF's position servos")
     p.add_argument("--timestep", type=float, help="physics time step [s] (default: the MJCF's)")
+    p.add_argument("--hold-heading", action="store_true",
+                   help="steer the yaw-rate command back to the spawn heading each step, as training's heading "
+                        "commands do, instead of the fixed WZ of --command")
     p.add_argument("--video", help="render episode 0 to this mp4 (PNG frames without a video writer)")
     p.add_argument("--viewer", action="store_true", help="interactive mujoco.viewer (needs a display)")
     p.add_argument("--json", help="write the report to this JSON file")
@@ -373,7 +408,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg = Sim2SimConfig(scene=args.scene, difficulty=args.difficulty, command=tuple(args.command),
                             seconds=args.seconds, episodes=args.episodes or (3 if args.robustness else 1),
                             seed=args.seed, joint_noise=args.joint_noise, actuation=args.actuation,
-                            timestep=args.timestep).check()
+                            timestep=args.timestep, hold_heading=args.hold_heading).check()
         if args.robustness:
             from swaqjax.deploy import robustness
 

@@ -346,6 +346,30 @@ def test_stiff_contacts_reach_the_foot_contacts_not_only_the_geoms(tiny_policy, 
     assert _foot_contact_on_a_plane(models["stiff_contacts"]).solref[0] == pytest.approx(0.01)
 
 
+def test_hold_heading_commands_the_yaw_rate_that_steers_back_to_the_spawn_heading(tiny_policy):
+    """--hold-heading: at every control step the policy's command input carries
+    clip(k * wrap(spawn heading - yaw), yaw-rate range) for the base's yaw before that step (k from
+    the policy's config.json, as training's heading commands), and v_x, v_y as given."""
+    import json
+
+    from swaqjax.sim2sim import heading_yaw_rate
+
+    trace = Trace()
+    report = simulate(tiny_policy, None, Sim2SimConfig(seconds=1.0, command=(0.5, 0.0, 0.9), hold_heading=True), trace)
+    assert report["hold_heading"] is True
+    arr, contract = trace.arrays(), read_contract(tiny_policy)
+    scale = np.asarray(contract["observation"]["terms"][[t["name"] for t in contract["observation"]["terms"]].index("command")]["scale"])
+    command = arr["obs"][:, term_slices(contract)["command"]] / scale  # [T, 3]
+    q = arr["qpos"][:-1, 3:7]  # the base before each control step (free joint first)
+    yaw = np.arctan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2))
+    k = json.loads((tiny_policy / "config.json").read_text())["env"]["commands"]["heading_stiffness"]
+    lo, hi = contract["commands"]["ranges"]["ang_vel_yaw"]
+    expected = [heading_yaw_rate(yaw[0], y, k, lo, hi) for y in yaw]
+    np.testing.assert_allclose(command[:, 2], expected, atol=1e-5)
+    np.testing.assert_allclose(command[:, :2], [[0.5, 0.0]] * len(command), atol=1e-6)
+    assert np.abs(np.diff(yaw)).max() > 1e-4 and np.abs(command[1:, 2]).max() > 1e-4  # it did steer, not 0.9
+
+
 def test_video_of_episode_0(tiny_policy, tmp_path, monkeypatch):
     """--video renders the qpos of episode 0 at 50 fps through swaqjax.render (frames faked here:
     real rendering is slow on a CPU and needs OpenGL; tests/test_render.py renders two)."""
