@@ -131,6 +131,7 @@ class Simulation:
         self.dt = float(self.contract["timing"]["control_dt"])
         self.phase_step = self.dt / float(self.contract["gait"]["period"])
         self.steps = max(int(round(cfg.seconds / self.dt)), 1)
+        self.heading_gain = heading_gain(self.folder, self.contract) if cfg.hold_heading else None
 
     def episode(self, index: int, trace: Trace | None = None, on_step: Callable[[], Any] | None = None) -> dict:
         """Run episode `index`; returns its statistics, appends to `trace` (qpos: episode 0 only).
@@ -143,8 +144,7 @@ class Simulation:
         last, phase = np.zeros(len(b.joint_names)), 0.0
         errs = {"vx": 0.0, "vy": 0.0, "wz": 0.0, "vx_sum": 0.0, "wz_sum": 0.0, "n": 0}
         yaw = _yaw(base_rotation(d, b.base_body))
-        heading = yaw  # the spawn heading, held under cfg.hold_heading
-        gain = heading_gain(self.folder, self.contract) if cfg.hold_heading else None
+        heading, gain = yaw, self.heading_gain  # the spawn heading, held under cfg.hold_heading
         turned = 0.0  # [rad] the base's heading change, unwrapped step by step
         record_qpos = trace is not None and index == 0
         if record_qpos:

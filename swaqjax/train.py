@@ -591,7 +591,8 @@ def check_fork_config(source: C.TrainConfig, cfg: C.TrainConfig) -> dict[str, tu
         raise ValueError(f"--init-from: {', '.join(refused)} cannot change in a fork: the carried state (network "
                          "shapes, PRNG key, what an iteration is, the physics and terrain it stands on, what the "
                          f"observations mean) depends on it:\n{lines}\na fork may change env.rewards.*, "
-                         "env.commands.*, env.randomization.*, the env.noise levels, the solver's iterations, env.tilt_termination, "
+                         "env.commands.*, env.randomization.*, the env.noise levels, the solver's iterations, the feet's "
+                         "contact time constant, env.tilt_termination, "
                          "env.edge_margin, env.terrain.spawn_jitter, ppo.* but ppo.num_steps, and what --resume may "
                          "change (iterations, chunk, ...; docs/TRAINING.md, 'Forking a run')")
     return changed

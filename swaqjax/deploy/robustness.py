@@ -108,16 +108,15 @@ def timestep(dt: float) -> Callable[[mujoco.MjSpec, dict], None]:
 
 
 def contact_timeconst(timeconst: float) -> Callable[[mujoco.MjSpec, dict], None]:
-    """Every robot geom that can collide gets `solref = (timeconst [s], its damping ratio)` and a
-    higher priority than the ground's (0), so that its contacts take its solref alone rather
-    than the mix of both geoms' (MuJoCo's solmix rule)."""
+    """Every robot geom that can collide gets its contacts at `timeconst` [s]
+    (`robots.collision.set_contact_timeconst`: the geom's solref, priority over the ground's)."""
     def edit(spec: mujoco.MjSpec, contract: dict) -> None:
+        from swaqjax.robots.collision import set_contact_timeconst
+
         colliding = [g for g in spec.geoms if g.contype or g.conaffinity]
         if not colliding:
             raise ContractError("the MJCF has no geom that can collide (contype / conaffinity all 0)")
-        for g in colliding:
-            g.solref = [timeconst, g.solref[1]]
-            g.priority = max(int(g.priority), 1)
+        set_contact_timeconst(colliding, timeconst)
     return edit
 
 

@@ -24,7 +24,7 @@ from mujoco import mjx
 from swaqjax.settings import PhysicsConfig
 from swaqjax.env.backend import Capacity, capacity_bound, put_model
 from swaqjax.robots import load_spec
-from swaqjax.robots.collision import add_leg_capsules
+from swaqjax.robots.collision import add_leg_capsules, set_contact_timeconst
 from swaqjax.robots.spec import RobotSpec
 from swaqjax.terrain import TerrainGrid, add_hfield
 
@@ -89,26 +89,17 @@ def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -
         if geom.name == "terrain":
             geom.friction = [TERRAIN_FRICTION, 0.005, 0.0001]
     feet = [g for foot in robot.feet_geoms for g in foot]
-    set_foot_contacts(spec, feet, physics.contact_timeconst)
+    # the feet's contacts at physics.contact_timeconst; their friction is the foot's either way
+    # (the terrain's is ~0 and MuJoCo's mix takes the max)
+    set_contact_timeconst([spec.geom(g) for g in feet], physics.contact_timeconst)
     if physics.leg_collisions:
         # frictionless (condim 1): a leg that meets a riser is stopped, not held, with one
         # constraint row per contact instead of a pyramid's four; the feet's time constant
-        add_leg_capsules(spec, robot, condim=1, priority=1, solref=(physics.contact_timeconst, 1.0))
+        add_leg_capsules(spec, robot, condim=1, timeconst=physics.contact_timeconst)
     add_contact_sensors(spec, feet)
     m = spec.compile()
     _options(m, physics)
     return m
-
-
-def set_foot_contacts(spec: mujoco.MjSpec, geoms: list[str], timeconst: float) -> None:
-    """The feet's contacts take `timeconst` [s] (solref[0], damping ratio kept): each foot geom
-    gets it and priority 1 over the terrain's 0, so MuJoCo (and MJX) use the foot's solref and
-    friction alone instead of mixing both geoms' (the friction is the foot's either way: the
-    terrain's is ~0 and MuJoCo's mix takes the max)."""
-    for name in geoms:
-        g = spec.geom(name)
-        g.solref = [timeconst, g.solref[1]]
-        g.priority = 1
 
 
 def contact_sensor_name(geom: str) -> str:
