@@ -365,3 +365,60 @@ def test_the_cli_chooses_the_gl_backend_before_mujoco_is_imported():
     assert "exit 2 gl chosen with mujoco imported: [False]" in out.stdout, out.stdout + out.stderr
     assert "does not exist" in out.stderr
     assert "names True True" in out.stdout
+
+
+# ------------------------------------------------------------------ --types and the success interval
+def test_types_are_parsed_checked_against_the_grid_and_laid_out():
+    from swaqjax.eval import tiles as ET
+
+    assert ET.parse_types(None) is None
+    assert ET.parse_types("stairs_down, stairs_up") == ["stairs_up", "stairs_down"]  # the grid's order
+    with pytest.raises(ValueError, match="stair_up: unknown terrain type"):
+        ET.parse_types("stair_up")
+    with pytest.raises(ValueError, match="no terrain types"):
+        ET.parse_types(" , ")
+    cols = {t: i for i, t in enumerate(C.TERRAIN_TYPES)}
+    cols["rough"] = None
+    assert ET.resolve_types(None, cols) == [t for t in C.TERRAIN_TYPES if t != "rough"]
+    with pytest.raises(ValueError, match="no column of that type"):
+        ET.resolve_types(["rough"], cols)
+    layout = ET.env_layout(cols, [3, 6], 4, None, ["stairs_up"])
+    assert layout.present == ["stairs_up"] and layout.n_stat == len(layout.rows) == 2 * 4
+    assert {r[0] for r in layout.rows} == {C.TERRAIN_TYPES.index("stairs_up")}
+    # a video tile of a type left out is one extra env, not counted
+    with_video = ET.env_layout(cols, [6], 2, ("slope_up", 6), ["stairs_up"])
+    assert with_video.n_stat == 2 and len(with_video.rows) == 3 and with_video.video_index == 2
+
+
+def test_wilson_interval_against_hand_computed_values():
+    # 5 of 10: centre 0.5, half-width 1.96 * sqrt(0.025 + 0.0096) / 1.384 = 0.2634
+    lo, hi = ER.wilson_interval(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    lo, hi = ER.wilson_interval(0, 10)  # never zero-width at the ends, unlike the normal interval
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    lo, hi = ER.wilson_interval(48, 50)
+    assert lo == pytest.approx(0.8654, abs=1e-4) and hi == pytest.approx(0.9890, abs=1e-4)
+    assert ER.wilson_interval(0, 0) == [0.0, 1.0]
+
+
+def test_tile_results_of_evaluated_types_only(report):
+    from swaqjax.eval import tiles as ET
+
+    cols = {t: i for i, t in enumerate(C.TERRAIN_TYPES)}
+    layout = ET.env_layout(cols, [6], 3, None, ["stairs_down"])
+    n = len(layout.rows)
+    stats = {"success": np.array([True, False, True]), "fell": np.array([False, True, False]),
+             "vx_steps": np.full(n, 10), "vx_error": np.full(n, 2.0), "distance": np.full(n, 3.0),
+             "steps": np.full(n, 50)}
+    results, summary = ER.tile_results(stats, layout, cols, [6], 0.02)
+    assert [t for t, r in results.items() if r is not None] == ["stairs_down"]
+    tile = results["stairs_down"]["6"]
+    assert tile["success_rate"] == pytest.approx(2 / 3) and tile["success_ci95"] == ER.wilson_interval(2, 3)
+    assert summary["overall"]["episodes"] == 3 and summary["per_type"]["stairs_up"] is None
+    # the text report says which types were left out and shows each tile's interval
+    text = E.format_report({**report, "results": results, "summary": summary,
+                            "settings": {**report["settings"], "types": ["stairs_down"],
+                                         "grid_types": list(C.TERRAIN_TYPES)}})
+    assert "not evaluated: --types left it out" in text and "95% CI" in text
+    lo, hi = tile["success_ci95"]
+    assert f"{lo:.2f}-{hi:.2f}" in text

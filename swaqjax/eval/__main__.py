@@ -50,6 +50,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--checkpoint", type=int, help="iteration of the checkpoint to evaluate (default: latest)")
     p.add_argument("--episodes-per-tile", type=int, default=DEFAULT_EPISODES)
     p.add_argument("--levels", help="comma-separated levels or 'all' (default: 4 spread from 0 to the top: 0,3,6,9)")
+    p.add_argument("--types", help="comma-separated terrain types (default: every type of the grid), e.g. "
+                                   "stairs_up,stairs_down with many --episodes-per-tile for a tight interval")
     p.add_argument("--command", type=float, default=DEFAULT_COMMAND, help="forward velocity command v_x [m/s]")
     p.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS, help="episode length [s]")
     p.add_argument("--no-randomization", action="store_true", help="disable domain randomisation and pushes")
@@ -75,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure_warp()  # Warp's kernel cache under runs/ (before the first Warp model is built)
     try:
         report = evaluate(
-            args.run, checkpoint=args.checkpoint, levels=args.levels, episodes_per_tile=args.episodes_per_tile,
+            args.run, checkpoint=args.checkpoint, levels=args.levels, types=args.types, episodes_per_tile=args.episodes_per_tile,
             command=args.command, max_seconds=args.max_seconds, randomization=not args.no_randomization,
             seed=args.seed, video=args.video, video_tile=args.video_tile, plots=not args.no_plots,
             out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr), policy=args.policy,

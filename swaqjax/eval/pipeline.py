@@ -25,8 +25,9 @@ from swaqjax.eval import report as R
 from swaqjax.eval.load import find_checkpoint, load_policy, load_run, restore_params, with_eval_overrides
 from swaqjax.eval.plots import render_episode, write_plots
 from swaqjax.eval.rollout import _Segmented, episode_keys
-from swaqjax.eval.tiles import (DEFAULT_COMMAND, DEFAULT_EPISODES, DEFAULT_MAX_SECONDS, EnvLayout, env_layout,
-                                eval_env_config, max_envs, parse_video_tile, resolve_levels, type_columns)
+from swaqjax.eval.tiles import (DEFAULT_COMMAND, DEFAULT_EPISODES, DEFAULT_MAX_SECONDS, TERRAIN_TYPES, EnvLayout, env_layout,
+                                eval_env_config, max_envs, parse_types, parse_video_tile, resolve_levels,
+                                type_columns)
 from swaqjax.networks.swaq import deployed_params, is_training_only_name
 
 
@@ -168,6 +169,7 @@ def evaluate(
     run_dir: Path | str | None = None,
     checkpoint: int | None = None,
     levels: Any = None,
+    types: Any = None,
     episodes_per_tile: int = DEFAULT_EPISODES,
     command: float = DEFAULT_COMMAND,
     max_seconds: float = DEFAULT_MAX_SECONDS,
@@ -192,6 +194,7 @@ def evaluate(
     `out_dir` then defaults to runs/<folder name>_eval and there are no training curves.
 
     `levels`: None (DEFAULT_NUM_LEVELS spread over the grid), "all", "0,3" or a list of ints.
+    `types`: None (every terrain type of the grid), "stairs_up,stairs_down" or a list of names.
     With `write`, writes `eval.json` and (with `plots`) `eval_success.png` into `out_dir`
     (default `run_dir`) and the training curves into `run_dir`. `video`: path of an mp4 of one
     episode (`video_tile` "TYPE:LEVEL", default stairs_up at the middle evaluated level).
@@ -202,7 +205,7 @@ def evaluate(
     promotes and demotes on) instead of the deployed mean; `max_action_std` (> 0) bounds each
     joint's std of that draw, as `ppo.max_action_std` would have in training.
     Raises FileNotFoundError (no run dir), CheckpointError (no config / no checkpoint / no such
-    iteration / corrupt checkpoint), ValueError (bad levels, episodes, video tile).
+    iteration / corrupt checkpoint), ValueError (bad levels, types, episodes, video tile).
     """
     t_start = time.perf_counter()
     _check_arguments(run_dir, policy, checkpoint, episodes_per_tile, max_seconds)
@@ -210,6 +213,7 @@ def evaluate(
     src = _open_source(run_dir, policy, checkpoint, out_dir, overrides)
     num_levels = src.cfg.env.terrain.num_levels
     level_list = resolve_levels(levels, num_levels)
+    type_list = parse_types(types)
     vtile = parse_video_tile(video_tile, level_list, num_levels) if video is not None else None
 
     prep = _prepare(src.cfg, command, max_seconds, randomization, max_envs(level_list, episodes_per_tile), sample)
@@ -219,7 +223,7 @@ def evaluate(
     t_restored = time.perf_counter()
 
     cols = type_columns(env.grid.col_types)
-    layout = env_layout(cols, level_list, episodes_per_tile, vtile)
+    layout = env_layout(cols, level_list, episodes_per_tile, vtile, type_list)
     steps = prep.run.num_steps
     log(f"evaluating {src.label} checkpoint {src.iteration}: {len(layout.present)} terrain types x levels "
         f"{level_list} x {episodes_per_tile} episode(s) = {len(layout.rows)} envs, {steps} steps "
@@ -235,7 +239,8 @@ def evaluate(
         src.cfg, str(src.run_dir) if src.shipped is None else src.shipped[2]["source"].get("run"),
         None if src.shipped is None else str(src.label), src.iteration,
         R.settings(src.cfg, env, level_list, episodes_per_tile, command, max_seconds, randomization, seed,
-                   len(layout.rows), overrides, sample),
+                   len(layout.rows), overrides, sample, layout.present,
+                   [t for t in TERRAIN_TYPES if cols[t] is not None]),
         R.deployed_policy(type(tr.policy.actor).__name__, param_count(actor_vars), n_removed,
                           len(_training_only(actor_vars)), complexity, deterministic=sample is None),
         results, summary, _training(src), complexity)

@@ -25,7 +25,7 @@ def plot_success(report: dict, path: Path) -> Path:
     from matplotlib.figure import Figure
 
     levels = report["settings"]["levels"]
-    types = list(report["results"])
+    types = report["settings"].get("types") or list(report["results"])  # the evaluated types
     grid = np.full((len(types), len(levels)), np.nan)
     for i, t in enumerate(types):
         for j, lvl in enumerate(levels):

@@ -4,13 +4,14 @@ atomically); and `format_report`, the text table the CLI prints.
 
 eval.json (schema "swaqjax.eval/1"):
     run_dir, policy (the policy folder or null), checkpoint, robot, method, device
-    settings: levels, episodes_per_tile, command [vx, vy, yaw], max_seconds, steps, ctrl_dt,
+    settings: levels, types (evaluated), grid_types (the grid has), episodes_per_tile, command [vx, vy, yaw], max_seconds, steps, ctrl_dt,
               randomization, noise_level, seed, tile_size, success_distance, num_envs
     deployed_policy: actor, method ("policy"), deterministic, params, decoder_params_removed
               (all training-only params: decoder_*, logvar_*), decoder_leaves_in_evaluated_params
               (training-only submodules left: 0), matches_complexity
-    results: {type: {level (str): {success_rate, fall_rate, vx_error, distance, time_s,
-              episodes, col}} | null if the grid has no column of that type}
+    results: {type: {level (str): {success_rate, success_ci95 [lo, hi] (Wilson), fall_rate,
+              vx_error, distance, time_s, episodes, col}} | null if the grid has no column of that
+              type or it was not among `settings.types`}
     summary: {"per_type": {type: same stats averaged over the levels}, "overall": {...}}
     training: iterations_trained, last_iteration, peak_mean_level, vx_error_last100,
               final_return, final_return_iteration, peak_return (null: no metrics.jsonl)
@@ -45,7 +46,7 @@ def tile_results(stats: dict[str, np.ndarray], layout: EnvLayout, cols: dict[str
     results: dict[str, Any] = {}
     per_type: dict[str, Any] = {}
     for t in TERRAIN_TYPES:
-        if cols[t] is None:
+        if t not in layout.present:  # no column of it in the grid, or left out by --types
             results[t] = None
             per_type[t] = None
             continue
@@ -56,12 +57,26 @@ def tile_results(stats: dict[str, np.ndarray], layout: EnvLayout, cols: dict[str
     return results, {"per_type": per_type, "overall": overall}
 
 
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> list[float]:
+    """The Wilson score interval [lo, hi] of a success rate of `successes` in `n` episodes (95 %
+    for the default z): where the rate of a tile's policy lies, given how few episodes it had
+    (10 episodes at 0.5: [0.24, 0.76]). [0, 1] for n = 0."""
+    if n <= 0:
+        return [0.0, 1.0]
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return [max(0.0, centre - half), min(1.0, centre + half)]
+
+
 def _tile_stats(st: dict[str, np.ndarray], idx: np.ndarray, dt: float) -> dict[str, Any]:
     """The stats of one tile: rates and means over its episodes `idx` (`dt` the control step [s])."""
     counted = st["vx_steps"][idx]
     per_episode = st["vx_error"][idx][counted > 0] / counted[counted > 0]
     return {
         "success_rate": float(np.mean(st["success"][idx])),
+        "success_ci95": wilson_interval(int(np.sum(st["success"][idx])), int(idx.size)),
         "fall_rate": float(np.mean(st["fell"][idx])),
         "vx_error": float(np.mean(per_episode)) if per_episode.size else None,
         "distance": float(np.mean(st["distance"][idx])),
@@ -136,13 +151,16 @@ def settings_sample(s: dict) -> float | None:
 
 def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_tile: int, command: float,
              max_seconds: float, randomization: bool, seed: int, num_envs: int, overrides: Sequence[str],
-             sample: float | None = None) -> dict:
+             sample: float | None = None, types: Sequence[str] = TERRAIN_TYPES,
+             grid_types: Sequence[str] = TERRAIN_TYPES) -> dict:
     """eval.json's "settings": what was evaluated, and how (`env` the eval LocomotionEnv;
     `sample` the rollout's: "actions" is "mean", or "sampled" with the std bound, null for none)."""
     return {
         "actions": "mean" if sample is None else "sampled",
         "max_action_std": None if sample is None or math.isinf(sample) else float(sample),
         "levels": level_list,
+        "types": list(types),  # evaluated
+        "grid_types": list(grid_types),  # the run's grid has a column of
         "episodes_per_tile": int(episodes_per_tile),
         "command": [float(command), 0.0, 0.0],
         "max_seconds": float(max_seconds),
@@ -224,7 +242,7 @@ def json_safe(x: Any) -> Any:
 def format_report(report: dict) -> str:
     """The per-type x level table, the training summary and the complexity numbers."""
     s = report["settings"]
-    head = f"{'terrain':<12} {'level':>5} {'success':>8} {'fall':>6} {'vx err':>7} {'dist [m]':>9} {'time [s]':>9}"
+    head = f"{'terrain':<12} {'level':>5} {'success':>8} {'95% CI':>11} {'fall':>6} {'vx err':>7} {'dist [m]':>9} {'time [s]':>9}"
     lines = [
         f"{report['robot']} / {report['method']}, checkpoint {report['checkpoint']} of {report.get('policy') or report['run_dir']} "
         f"({report['device']})",
@@ -243,12 +261,15 @@ def format_report(report: dict) -> str:
         return f"{'n/a':>{width}}" if x is None else f"{x:>{width}{f}}"
 
     def row(name, lvl, st):
-        return (f"{name:<12} {lvl:>5} {num(st['success_rate'], 8, '.2f')} {num(st['fall_rate'], 6, '.2f')} "
+        ci = st.get("success_ci95")
+        ci_text = f"{ci[0]:.2f}-{ci[1]:.2f}" if ci else ""
+        return (f"{name:<12} {lvl:>5} {num(st['success_rate'], 8, '.2f')} {ci_text:>11} {num(st['fall_rate'], 6, '.2f')} "
                 f"{num(st['vx_error'], 7, '.3f')} {num(st['distance'], 9, '.2f')} {num(st['time_s'], 9, '.2f')}")
 
     for t, per_level in report["results"].items():
         if per_level is None:
-            lines.append(f"{t:<12} {'-':>5}   (no column of this type in the grid)")
+            why = "not evaluated: --types left it out" if t in s.get("grid_types", ()) else "no column of this type in the grid"
+            lines.append(f"{t:<12} {'-':>5}   ({why})")
             continue
         for lvl, st in per_level.items():
             lines.append(row(t, lvl, st))

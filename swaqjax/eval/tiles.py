@@ -61,6 +61,36 @@ def resolve_levels(levels: Any, num_levels: int) -> list[int]:
     return out
 
 
+def parse_types(types: Any) -> list[str] | None:
+    """`--types`: None (every type of the grid), "stairs_up,stairs_down" or names -> the names in
+    TERRAIN_TYPES order (None stays None). ValueError: none given, or an unknown name."""
+    if types is None:
+        return None
+    names = [p.strip() for p in types.split(",")] if isinstance(types, str) else [str(t).strip() for t in types]
+    names = [n for n in names if n]
+    if not names:
+        raise ValueError(f"no terrain types to evaluate: give some of {', '.join(TERRAIN_TYPES)}, or leave "
+                         "--types out for all of them")
+    unknown = [n for n in names if n not in TERRAIN_TYPES]
+    if unknown:
+        raise ValueError(f"--types {','.join(unknown)}: unknown terrain type(s); the types are "
+                         f"{', '.join(TERRAIN_TYPES)}")
+    return [t for t in TERRAIN_TYPES if t in names]
+
+
+def resolve_types(types: list[str] | None, cols: dict[str, int | None]) -> list[str]:
+    """The types to evaluate: `types` (`parse_types`; None: every type the grid has a column of,
+    `cols` from `type_columns`). ValueError: a type this run's grid has no column of."""
+    present = [t for t in TERRAIN_TYPES if cols[t] is not None]
+    if types is None:
+        return present
+    missing = [t for t in types if cols[t] is None]
+    if missing:
+        raise ValueError(f"--types {','.join(missing)}: this run's grid has no column of that type (it has "
+                         f"{', '.join(present)})")
+    return list(types)
+
+
 def type_columns(col_types: np.ndarray) -> dict[str, int | None]:
     """Terrain type -> its first column in the grid (None: the grid has no column of that type)."""
     out: dict[str, int | None] = {}
@@ -92,7 +122,7 @@ class EnvLayout(NamedTuple):
     rows: list[tuple[int, int, int, int]]  # (type index, column, level, episode) per env
     n_stat: int  # the first n_stat envs are counted; a video env after them is not
     video_index: int  # the env whose qpos is recorded for the video (0 without a video)
-    present: list[str]  # the terrain types the grid has a column of
+    present: list[str]  # the terrain types evaluated (all the grid has a column of, or --types)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(type index, column, level, episode), each [N] int32."""
@@ -110,11 +140,12 @@ class EnvLayout(NamedTuple):
 
 
 def env_layout(cols: dict[str, int | None], level_list: list[int], episodes_per_tile: int,
-               video_tile: tuple[str, int] | None) -> EnvLayout:
-    """One env per (type, level, episode) of the types present in `cols` (`type_columns`), on
-    the first column of each type; the video env is the tile's episode 0, or one extra env
-    after the counted ones when `video_tile` is not evaluated. ValueError: no such column."""
-    present = [t for t in TERRAIN_TYPES if cols[t] is not None]
+               video_tile: tuple[str, int] | None, types: list[str] | None = None) -> EnvLayout:
+    """One env per (type, level, episode) of `types` (`parse_types`; None: every type present
+    in `cols`, `type_columns`), on the first column of each type; the video env is the tile's
+    episode 0, or one extra env after the counted ones when `video_tile` is not evaluated.
+    ValueError: no such column."""
+    present = resolve_types(types, cols)
     rows = [(TERRAIN_TYPES.index(t), cols[t], lvl, e)
             for t in present for lvl in level_list for e in range(int(episodes_per_tile))]
     n_stat, video_index = len(rows), 0
