@@ -51,6 +51,10 @@ done
 copier=$!
 wait "${pids[@]}"
 kill $copier 2>/dev/null
+# XLA's compilation cache (a fresh machine compiles the G1's program in ~136 s, a warm one loads it in
+# ~15 s): its size says whether it could travel with a call
+du -sb "${JAX_COMPILATION_CACHE_DIR:-runs/jax_cache}" 2>/dev/null | awk '{printf "jax compilation cache: %.1f MiB\n", $1 / 1048576}' \
+  | tee -a "runs/${names[0]}.train.log"
 # What comes back is bounded (at most 8 files, 16 MiB each, 64 MiB together): first every run's small
 # files (config, metrics, plots, logs) gzipped in results.tar.gz.partNN, then the latest checkpoint of
 # each run in the order of CKPT (default: RUNS' order) while the bound allows; a checkpoint that does
