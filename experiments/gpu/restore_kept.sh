@@ -4,8 +4,9 @@
 # resume.tar.xz, from the commit that holds it, and say what the call will carry.
 #   bash experiments/gpu/restore_kept.sh b5dae3a results/go1/go1_swaq_x0
 # The files come back untracked: delete the folder again (rm -r DIR) before committing. The tree,
-# .whl and one resume pack fit the 64 MiB a call carries (61.5 MiB for the G1's on 2026-12-24; the
-# tree grows by its evidence); where they no longer do, the script says how to run it without .whl.
+# .whl and one resume pack fit the 64 MiB a call carries (57 MiB for the G1's at 2820 on 2026-12-24,
+# with .whl slimmed by experiments/gpu/slim_wheels.py; the tree grows by its evidence); where they no
+# longer do, the script says how to run it without .whl.
 set -euo pipefail
 commit=${1:?usage: restore_kept.sh COMMIT results/ROBOT/NAME}
 dir=${2:?usage: restore_kept.sh COMMIT results/ROBOT/NAME}
@@ -18,6 +19,9 @@ extra=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb | tail 
 whl=0  # .whl travels as a carried path where git ignores it (otherwise it is among the untracked files)
 if [ -d .whl ] && git check-ignore -q .whl; then whl=$(du -sb .whl | cut -f1); fi
 total=$(( tree + ${extra:-0} + ${whl:-0} ))
+if [ "$whl" -gt 0 ] && ! python3 experiments/gpu/slim_wheels.py --check | grep -q "already slim"; then
+  echo "note: .whl's mujoco-mjx wheel still holds MJX's test data: python3 experiments/gpu/slim_wheels.py drops 6.2 MiB of it"
+fi
 limit=$(( 64 * 1048576 ))
 echo "restored $dir from $commit; a call carrying .whl moves $(( total / 1048576 )) of 64 MiB"
 [ "$total" -le "$limit" ] && exit 0

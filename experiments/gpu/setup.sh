@@ -1,5 +1,6 @@
 # Source on a GPU machine whose image has CUDA jax/jaxlib, flax, optax, orbax but no MuJoCo:
 #   ../shared/tools/gpu-wheels            (here: downloads mujoco, mujoco-mjx, brax ... into .whl/)
+#   python3 experiments/gpu/slim_wheels.py   (here: drops MJX's 6.2 MiB of test data from its wheel)
 #   ../shared/tools/gpu-wheels pyopengl==4.0.0   (here: MuJoCo's EGL renderer needs it for eval --video)
 #   source experiments/gpu/setup.sh       (there: installs them beside the image's packages)
 # The image's own jax/jaxlib stay in use (--no-deps, a separate --target dir).
