@@ -277,6 +277,7 @@ def _check_physics(p: PhysicsConfig) -> None:
 
 
 def _check_commands_and_randomization(e: EnvConfig) -> None:
+    _require(e.fall_height_over in ("feet", "base"), "env.fall_height_over", "feet|base", e.fall_height_over)
     _require(e.commands.resample_s > 0, "env.commands.resample_s", "> 0 s", e.commands.resample_s)
     _require(e.commands.heading_stiffness > 0, "env.commands.heading_stiffness", "> 0 (1/s)",
              e.commands.heading_stiffness)

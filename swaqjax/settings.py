@@ -261,6 +261,11 @@ class EnvConfig:
     randomization: RandomizationConfig = RandomizationConfig()
     rewards: RewardConfig = RewardConfig()
     tilt_termination: float = 0.5  # fall when projected gravity z > -tilt (i.e. tilt > ~60 deg)
+    # The base is too low (RobotSpec.termination_height) measured over the ground under the FEET
+    # (the lowest of the terrain heights under them: where the robot stands), or, as before the
+    # twenty-fourth session, over the ground under the BASE, which calls a G1 that walks up stairs
+    # with a low pelvis fallen the moment its pelvis passes over a riser (docs/DESIGN.md, "Termination").
+    fall_height_over: str = dataclasses.field(default="feet", metadata={ABSENT: "base"})
     edge_margin: float = 1.0  # [m] reaching this close to the heightfield edge truncates the episode
 
 

@@ -71,6 +71,9 @@ class Sim2SimConfig:
     # heading commands do (clip(k * wrap(heading - yaw), yaw-rate range), k from the policy's
     # config.json), instead of the fixed yaw rate of `command`
     hold_heading: bool = False
+    # what the fall test measures the base's height over: "feet" (the lowest ground under the feet),
+    # "base" (the ground under the base); None: what the policy trained with (policy.json)
+    fall_height_over: str | None = None
 
     def check(self) -> "Sim2SimConfig":
         if self.scene not in SCENES:
@@ -83,6 +86,8 @@ class Sim2SimConfig:
             raise ValueError("--command takes three numbers: v_x [m/s] v_y [m/s] yaw rate [rad/s]")
         if self.joint_noise < 0:
             raise ValueError(f"--joint-noise {self.joint_noise}: must be >= 0 rad")
+        if self.fall_height_over not in (None, "feet", "base"):
+            raise ValueError(f"--fall-height-over {self.fall_height_over!r}: choose feet or base")
         return self
 
 
@@ -106,9 +111,19 @@ def default_mjcf(contract: dict) -> Path:
     return ASSETS_DIR.parent / rel if not rel.is_absolute() else rel
 
 
+def fall_ground(over: str, ground: Callable[[np.ndarray], np.ndarray], base_xy: np.ndarray,
+                feet_xy: np.ndarray) -> float:
+    """[m] the ground height the fall test measures the base over: the lowest of the ground
+    heights under the feet `feet_xy` [nf, 2] (`over` "feet"), or the ground under the base
+    `base_xy` [2] ("base")."""
+    if over == "feet":
+        return float(np.min(ground(np.asarray(feet_xy))))
+    return float(ground(np.asarray(base_xy)))
+
+
 def fell(contract: dict, rot: np.ndarray, gravity: np.ndarray, base_z: float, ground: float) -> bool:
     """The training's termination test: tilt (gravity z in the base frame above the threshold)
-    or the base too low over the ground."""
+    or the base too low over the ground (`fall_ground`)."""
     term = contract["robot_model"]["termination"]
     return bool((rot.T @ gravity)[2] > term["gravity_z_above"] or base_z - ground < term["base_height_below"])
 
@@ -132,6 +147,10 @@ class Simulation:
         self.phase_step = self.dt / float(self.contract["gait"]["period"])
         self.steps = max(int(round(cfg.seconds / self.dt)), 1)
         self.heading_gain = heading_gain(self.folder, self.contract) if cfg.hold_heading else None
+        term = self.contract["robot_model"]["termination"]  # a policy.json from before the key: "base"
+        self.fall_height_over = cfg.fall_height_over or term.get("base_height_over", "base")
+        self.feet_sites = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n)
+                                    for n in self.contract["robot_model"]["feet_sites"]])
 
     def episode(self, index: int, trace: Trace | None = None, on_step: Callable[[], Any] | None = None) -> dict:
         """Run episode `index`; returns its statistics, appends to `trace` (qpos: episode 0 only).
@@ -187,7 +206,8 @@ class Simulation:
             yaw, last_yaw = _yaw(rot), yaw
             turned += _wrap(yaw - last_yaw)
             base = d.xpos[b.base_body]
-            if fell(self.contract, rot, self.gravity, float(base[2]), float(self.scene.ground(base[:2]))):
+            ground = fall_ground(self.fall_height_over, self.scene.ground, base[:2], d.site_xpos[self.feet_sites, :2])
+            if fell(self.contract, rot, self.gravity, float(base[2]), ground):
                 fall_time = steps * self.dt
                 break
         base = d.qpos[b.free_qpos:b.free_qpos + 3]
@@ -223,6 +243,7 @@ class Simulation:
             "scene": self.scene.params(),
             "command": [float(x) for x in self.cfg.command],
             "hold_heading": bool(self.cfg.hold_heading),
+            "fall_height_over": self.fall_height_over,
             "seconds": float(self.cfg.seconds),
             "control_dt": self.dt,
             "joint_noise": self.cfg.joint_noise,
@@ -391,6 +412,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--hold-heading", action="store_true",
                    help="steer the yaw-rate command back to the spawn heading each step, as training's heading "
                         "commands do, instead of the fixed WZ of --command")
+    p.add_argument("--fall-height-over", choices=("feet", "base"),
+                   help="the fall test's base height over the lowest ground under the feet, or over the ground "
+                        "under the base (default: what the policy trained with, its policy.json)")
     p.add_argument("--video", help="render episode 0 to this mp4 (PNG frames without a video writer)")
     p.add_argument("--viewer", action="store_true", help="interactive mujoco.viewer (needs a display)")
     p.add_argument("--json", help="write the report to this JSON file")
@@ -408,7 +432,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg = Sim2SimConfig(scene=args.scene, difficulty=args.difficulty, command=tuple(args.command),
                             seconds=args.seconds, episodes=args.episodes or (3 if args.robustness else 1),
                             seed=args.seed, joint_noise=args.joint_noise, actuation=args.actuation,
-                            timestep=args.timestep, hold_heading=args.hold_heading).check()
+                            timestep=args.timestep, hold_heading=args.hold_heading,
+                            fall_height_over=args.fall_height_over).check()
         if args.robustness:
             from swaqjax.deploy import robustness
 

@@ -1031,3 +1031,33 @@ def test_go1_stands_for_2s_with_zero_actions_on_flat_ground(sim):
     assert np.all(force[..., 2] > 5.0), force[..., 2]
     _, foot_vel, _ = jax.vmap(sim.env._feet)(state.data)
     assert np.abs(_np(foot_vel)).max() < 0.1
+
+
+# ====================================================================================== the fall test's height
+def test_a_pelvis_over_the_riser_it_climbs_is_not_a_fall_but_one_lying_on_the_stairs_is():
+    """The G1 of 2820 in native MuJoCo at a 16.7 cm riser (twenty-fourth session): pelvis at 0.611 m,
+    one foot on the lower tread (0), the other lifted above the upper one (0.167). Over the ground
+    under the base that is 0.444 m, below the G1's 0.45: "fallen" while it climbs. Over the lowest
+    ground under the feet it is 0.611 m. A G1 lying on the upper tread (pelvis 0.25 m, a foot on
+    the lower one) is low either way."""
+    from types import SimpleNamespace
+
+    h = get_robot("g1").termination_height
+
+    def height(over: str, base_z: float, base_ground: float, feet_z, feet_ground) -> float:
+        feet_z, feet_ground = jnp.asarray(feet_z), jnp.asarray(feet_ground)
+        readout = SimpleNamespace(base=SimpleNamespace(pos=jnp.array([1.5, 0.0, base_z])),
+                                  base_height=jnp.asarray(base_z - base_ground),
+                                  foot_pos=jnp.stack([jnp.zeros(2), jnp.zeros(2), feet_z], axis=1),
+                                  foot_height=feet_z - feet_ground)
+        env = SimpleNamespace(cfg=SimpleNamespace(fall_height_over=over))
+        return float(LocomotionEnv.fall_height(env, readout))
+
+    climbing = dict(base_z=0.611, base_ground=0.167, feet_z=[0.0, 0.272], feet_ground=[0.0, 0.167])
+    assert height("base", **climbing) == pytest.approx(0.444) and height("base", **climbing) < h
+    assert height("feet", **climbing) == pytest.approx(0.611) and height("feet", **climbing) > h
+    lying = dict(base_z=0.25, base_ground=0.167, feet_z=[0.02, 0.3], feet_ground=[0.0, 0.167])
+    assert height("base", **lying) < h and height("feet", **lying) < h
+    # stairs down: the feet below the base's tread, so the feet's test is the less strict one there
+    down = dict(base_z=0.40, base_ground=0.0, feet_z=[-0.167, -0.1], feet_ground=[-0.167, -0.167])
+    assert height("feet", **down) > height("base", **down)

@@ -7,6 +7,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from swaqjax import config as C
 from swaqjax import settings as S
 from swaqjax.robots import get_robot
@@ -52,6 +54,18 @@ def test_a_saved_config_without_a_later_field_reads_its_old_behaviour():
     old = S.from_dict(S.TrainConfig, data)
     assert old.env.commands.heading is False and old.env.commands.heading_stiffness == 0.5
     assert S.from_dict(S.TrainConfig, S.to_dict(C.preset("g1"))).env.commands.heading is True
+
+
+def test_a_config_saved_before_the_feet_fall_test_keeps_the_base_one():
+    """env.fall_height_over came in the twenty-fourth session: a run saved before it (g1_s24_f670)
+    resumes measuring the base over the ground under the base; a new run, and one that says so,
+    over the ground under its feet; anything else is refused with the choices."""
+    data = S.to_dict(C.preset("g1"))
+    assert data["env"]["fall_height_over"] == "feet"
+    del data["env"]["fall_height_over"]
+    assert S.from_dict(S.TrainConfig, data).env.fall_height_over == "base"
+    with pytest.raises(ValueError, match="env.fall_height_over.*feet|base"):
+        C.validate(C.apply_overrides(C.preset("g1", name="smoke"), ["env.fall_height_over=pelvis"]))
 
 
 def test_a_robots_physics_overrides_reach_its_presets_and_old_configs_keep_theirs():

@@ -386,3 +386,25 @@ def test_video_of_episode_0(tiny_policy, tmp_path, monkeypatch):
     assert seen["n"] == 26 and report["video"]["frames"] == 26 and report["video"]["fps"] == 50.0  # spawn + 25 steps
     assert seen["nq"] == 19 and seen["model"].body(seen["base"]).name == "trunk"
     assert "path" in report["video"] and "error" not in report["video"]
+
+
+def test_the_fall_test_measures_over_the_ground_under_the_feet_as_training_does(tiny_policy):
+    """`fall_ground`: the lowest ground under the feet ("feet", what a run trains with since the
+    twenty-fourth session) or the ground under the base ("base"); the policy.json says which, one
+    from before the key means "base", and --fall-height-over overrides it."""
+    from swaqjax.deploy.scenes import make_scene
+    from swaqjax.sim2sim import Simulation, fall_ground
+
+    stairs = make_scene("stairs", 0.667, 0)
+    base_xy, feet_xy = np.array([1.5 + 1e-3, 0.0]), np.array([[1.40, 0.1], [1.41, -0.1]])
+    assert fall_ground("base", stairs.ground, base_xy, feet_xy) == pytest.approx(stairs.riser)
+    assert fall_ground("feet", stairs.ground, base_xy, feet_xy) == 0.0
+    upper = np.array([[1.40, 0.1], [1.6, -0.1]])  # one foot up: the lower one counts
+    assert fall_ground("feet", stairs.ground, base_xy, upper) == 0.0
+
+    contract = json.loads((tiny_policy / "policy.json").read_text())
+    assert contract["robot_model"]["termination"]["base_height_over"] == "feet"
+    assert Simulation(tiny_policy, None, Sim2SimConfig(scene="stairs")).fall_height_over == "feet"
+    assert Simulation(tiny_policy, None, Sim2SimConfig(scene="stairs", fall_height_over="base")).fall_height_over == "base"
+    with pytest.raises(ValueError, match="--fall-height-over"):
+        Sim2SimConfig(fall_height_over="pelvis").check()

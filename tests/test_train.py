@@ -871,6 +871,8 @@ def test_a_fork_may_change_the_solvers_iterations_but_not_the_physics_step():
         T.check_fork_config(g1, C.apply_overrides(g1, ["env.physics.sim_dt=0.004"]))
     with pytest.raises(ValueError, match="env.physics.leg_collisions cannot change in a fork"):  # the data's shapes
         T.check_fork_config(g1, C.apply_overrides(g1, ["env.physics.leg_collisions=true"]))
+    old = C.apply_overrides(g1, ["env.fall_height_over=base"])  # a run saved before the feet fall test
+    assert T.check_fork_config(old, g1) == {"env.fall_height_over": ("base", "feet")}
 
 
 def test_fork_refusals_name_what_is_wrong(run_a, tmp_path, capsys):

@@ -13,7 +13,8 @@
 # What comes back under $OUT: NAME.train.log, results.tar.gz.partNN (every run's config.json, metrics.jsonl,
 # plots and log) and NAME.ckpt.tar.partNN (the LATEST checkpoint of each run that fits; CKPT="NAME ..."
 # picks which first). Restore here: cat DIR/results.tar.gz.part* | tar xz -C runs; for each NAME:
-# cat DIR/NAME.ckpt.tar.part* | tar x -C runs (a later call carries runs/NAME back and resumes it).
+# cat DIR/NAME.ckpt.tar.part* | tar x -C runs (a later call carries runs/NAME back and resumes it);
+# tar xf DIR/jax_cache.tar -C runs (XLA's programs: carry "runs/jax_cache" to skip the compilation).
 # NAME.config.json and NAME.metrics.jsonl, copied as they grow, stay only when the call is cut short.
 set -u
 mkdir -p runs
@@ -51,10 +52,6 @@ done
 copier=$!
 wait "${pids[@]}"
 kill $copier 2>/dev/null
-# XLA's compilation cache (a fresh machine compiles the G1's program in ~136 s, a warm one loads it in
-# ~15 s): its size says whether it could travel with a call
-du -sb "${JAX_COMPILATION_CACHE_DIR:-runs/jax_cache}" 2>/dev/null | awk '{printf "jax compilation cache: %.1f MiB\n", $1 / 1048576}' \
-  | tee -a "runs/${names[0]}.train.log"
 # What comes back is bounded (at most 8 files, 16 MiB each, 64 MiB together): first every run's small
 # files (config, metrics, plots, logs) gzipped in results.tar.gz.partNN, then the latest checkpoint of
 # each run in the order of CKPT (default: RUNS' order) while the bound allows; a checkpoint that does
@@ -77,4 +74,16 @@ for name in ${CKPT:-${names[@]}}; do
   fi
   tar cf - -C runs "$name/checkpoints/$latest" | split -b 15m -d - "$OUT/$name.ckpt.tar.part"
 done
+# Last, XLA's compilation cache (3.2 MiB for the G1's program; a fresh machine compiled it in 49-136 s,
+# a warm one loads it in ~15 s) as jax_cache.tar where it fits: unpacked here into runs/ and carried
+# as "runs/jax_cache", the next fresh machine of the same GPU kind loads instead of compiling.
+cache=${JAX_COMPILATION_CACHE_DIR:-runs/jax_cache}
+if [ -d "$cache" ]; then
+  size=$(du -sb "$cache" | cut -f1); nfiles=$(ls "$OUT" | wc -l); used=$(du -sb "$OUT" | cut -f1)
+  if [ $(( nfiles + 1 )) -le 8 ] && [ "$size" -le $(( 15 * 1048576 )) ] && [ $(( used + size + 1048576 )) -le $(( 63 * 1048576 )) ]; then
+    tar cf "$OUT/jax_cache.tar" -C "$(dirname "$cache")" "$(basename "$cache")"
+  else
+    echo "the compilation cache ($(( size / 1048576 )) MiB) does not fit what comes back: left on the machine"
+  fi
+fi
 ls -la "$OUT"

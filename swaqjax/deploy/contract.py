@@ -22,7 +22,8 @@ controller (swaqjax.sim2sim, or one on a robot) needs nothing of the trainer. Sc
                  as (sin 2 pi phase, cos 2 pi phase); any start phase (training: U(0, 1))
     commands:    order, units, scale, ranges (training), zero_below, training_yaw_rate (how training drew the yaw rate)
     robot_model: mjcf (repository path), base_body, imu_site, feet_sites, feet_geoms,
-                 init_base_height, termination {gravity_z_above, base_height_below}
+                 init_base_height, termination {gravity_z_above, base_height_below, base_height_over
+                 ("feet": over the lowest ground under the feet; "base": under the base; absent: "base")}
 
 This module is plain Python (no JAX): `build_contract` is called by the export, `read_contract`
 by whoever runs the policy.
@@ -184,7 +185,8 @@ def build_contract(cfg: TrainConfig, robot: RobotSpec, actor: str, actor_inputs:
             "feet_geoms": [list(x) for x in g.feet_geoms],
             "init_base_height": float(g.init_base_height),
             "termination": {"gravity_z_above": -float(cfg.env.tilt_termination),
-                            "base_height_below": float(g.termination_height)},
+                            "base_height_below": float(g.termination_height),
+                            "base_height_over": cfg.env.fall_height_over},
         },
     }
 

@@ -346,10 +346,19 @@ class LocomotionEnv(Env):
             valid=jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.abs(qvel) <= self.cfg.physics.max_speed),
         )
 
+    def fall_height(self, s: Readout) -> jax.Array:
+        """[] m: the base's height that the fall test reads (`env.fall_height_over`): over the lowest
+        of the terrain heights under the feet ("feet": where the robot stands, so a pelvis over a
+        riser it is climbing is not low), or over the terrain under the base ("base")."""
+        if self.cfg.fall_height_over == "base":
+            return s.base_height
+        ground_under_feet = s.foot_pos[:, 2] - s.foot_height  # [nf] the terrain height under each foot
+        return s.base.pos[2] - jnp.min(ground_under_feet)
+
     def _episode_end(self, s: Readout, info: LocoInfo) -> tuple[jax.Array, jax.Array]:
         """(terminated: a fall (tilt, base too low) or a failed physics step (`Readout.valid`);
         truncated: the time limit or the edge of the terrain, unless terminated) as [] bools."""
-        fell = (s.base.gravity[2] > -self.cfg.tilt_termination) | (s.base_height < self.robot.termination_height)
+        fell = (s.base.gravity[2] > -self.cfg.tilt_termination) | (self.fall_height(s) < self.robot.termination_height)
         terminated = fell | ~s.valid
         x0, x1, y0, y1 = self._bounds
         pos = s.base.pos

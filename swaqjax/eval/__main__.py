@@ -68,7 +68,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="with --stochastic: bound each joint's std of the draw (as ppo.max_action_std trains it)")
     p.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="change the run's env for this evaluation, e.g. env.physics.solver_iterations=2 "
-                        "(env.physics / terrain / randomization / noise fields only)")
+                        "(env.physics / terrain / randomization / noise fields and env.fall_height_over only)")
     return p.parse_args(argv)
 
 

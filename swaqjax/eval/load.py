@@ -17,7 +17,7 @@ from swaqjax.env.backend import BackendUnavailable
 
 # the config fields `--set` may change: they leave the shapes of the checkpoint's parameters and
 # env state alone, whereas the network, method, PPO or scan settings belong to the checkpoint
-EVAL_OVERRIDABLE = ("env.physics.", "env.terrain.", "env.randomization.", "env.noise.")
+EVAL_OVERRIDABLE = ("env.physics.", "env.terrain.", "env.randomization.", "env.noise.", "env.fall_height_over")
 
 
 def load_run(run_dir: Path) -> C.TrainConfig:
