@@ -133,6 +133,8 @@ def test_missing_iteration_and_bad_levels(run_dir):
         E.evaluate(run_dir, checkpoint=7, **EVAL)
     with pytest.raises(ValueError, match="levels 0..3"):
         E.evaluate(run_dir, levels=[9], episodes_per_tile=1, max_seconds=0.5)
+    with pytest.raises(ValueError, match="stair_up: unknown terrain type"):  # before anything is built
+        E.evaluate(run_dir, types="stairs_down,stair_up", **EVAL)
 
 
 def test_corrupt_checkpoint(tmp_path, run_dir):
