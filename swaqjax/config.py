@@ -26,6 +26,7 @@ from swaqjax.robots import get_robot
 from swaqjax.settings import (
     ALL_REWARD_TERMS,
     EXTRA_REWARD_TERMS,
+    FALL_HEIGHT_OVER,
     RECURRENCES,
     REWARD_TERMS,
     TERRAIN_TYPES,
@@ -277,7 +278,8 @@ def _check_physics(p: PhysicsConfig) -> None:
 
 
 def _check_commands_and_randomization(e: EnvConfig) -> None:
-    _require(e.fall_height_over in ("feet", "base"), "env.fall_height_over", "feet|base", e.fall_height_over)
+    _require(e.fall_height_over in FALL_HEIGHT_OVER, "env.fall_height_over", " or ".join(FALL_HEIGHT_OVER),
+             e.fall_height_over)
     _require(e.commands.resample_s > 0, "env.commands.resample_s", "> 0 s", e.commands.resample_s)
     _require(e.commands.heading_stiffness > 0, "env.commands.heading_stiffness", "> 0 (1/s)",
              e.commands.heading_stiffness)

@@ -251,6 +251,9 @@ class PhysicsConfig:
         return int(round(self.episode_length_s / self.ctrl_dt))
 
 
+FALL_HEIGHT_OVER = ("feet", "base")  # env.fall_height_over: what the fall test measures the base over
+
+
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
     num_envs: int = 4096

@@ -47,6 +47,7 @@ from swaqjax.deploy.contract import ContractError, dumps  # noqa: E402
 from swaqjax.deploy.mujoco_obs import ObservationBuilder, base_rotation, base_velocity  # noqa: E402
 from swaqjax.deploy.scenes import DEFAULT_DIFFICULTY, SCENES, Scene, make_scene  # noqa: E402
 from swaqjax.robots.spec import ASSETS_DIR  # noqa: E402
+from swaqjax.settings import FALL_HEIGHT_OVER  # noqa: E402
 
 SCHEMA = "swaqjax.sim2sim/1"
 SATURATED_SHARE = 0.5  # a joint whose deployed action is beyond its clip more often than this is reported
@@ -86,8 +87,8 @@ class Sim2SimConfig:
             raise ValueError("--command takes three numbers: v_x [m/s] v_y [m/s] yaw rate [rad/s]")
         if self.joint_noise < 0:
             raise ValueError(f"--joint-noise {self.joint_noise}: must be >= 0 rad")
-        if self.fall_height_over not in (None, "feet", "base"):
-            raise ValueError(f"--fall-height-over {self.fall_height_over!r}: choose feet or base")
+        if self.fall_height_over is not None and self.fall_height_over not in FALL_HEIGHT_OVER:
+            raise ValueError(f"--fall-height-over {self.fall_height_over!r}: choose {' or '.join(FALL_HEIGHT_OVER)}")
         return self
 
 
@@ -112,7 +113,7 @@ def default_mjcf(contract: dict) -> Path:
 
 
 def fall_ground(over: str, ground: Callable[[np.ndarray], np.ndarray], base_xy: np.ndarray,
-                feet_xy: np.ndarray) -> float:
+                feet_xy: np.ndarray | None) -> float:
     """[m] the ground height the fall test measures the base over: the lowest of the ground
     heights under the feet `feet_xy` [nf, 2] (`over` "feet"), or the ground under the base
     `base_xy` [2] ("base")."""
@@ -149,8 +150,18 @@ class Simulation:
         self.heading_gain = heading_gain(self.folder, self.contract) if cfg.hold_heading else None
         term = self.contract["robot_model"]["termination"]  # a policy.json from before the key: "base"
         self.fall_height_over = cfg.fall_height_over or term.get("base_height_over", "base")
-        self.feet_sites = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n)
-                                    for n in self.contract["robot_model"]["feet_sites"]])
+        self.feet_sites = self._feet_sites() if self.fall_height_over == "feet" else None
+
+    def _feet_sites(self) -> np.ndarray:
+        """[nf] the model's ids of the policy's foot sites (the feet fall test reads where they
+        stand); ContractError naming those the model lacks."""
+        names = self.contract["robot_model"]["feet_sites"]
+        ids = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n) for n in names])
+        missing = [n for n, i in zip(names, ids) if i < 0]
+        if missing:
+            raise ContractError(f"the model has no site(s) {missing} (the policy's feet, robot_model.feet_sites), "
+                                "which the feet fall test reads: add them, or pass --fall-height-over base")
+        return ids
 
     def episode(self, index: int, trace: Trace | None = None, on_step: Callable[[], Any] | None = None) -> dict:
         """Run episode `index`; returns its statistics, appends to `trace` (qpos: episode 0 only).
@@ -206,7 +217,8 @@ class Simulation:
             yaw, last_yaw = _yaw(rot), yaw
             turned += _wrap(yaw - last_yaw)
             base = d.xpos[b.base_body]
-            ground = fall_ground(self.fall_height_over, self.scene.ground, base[:2], d.site_xpos[self.feet_sites, :2])
+            feet_xy = d.site_xpos[self.feet_sites, :2] if self.feet_sites is not None else None
+            ground = fall_ground(self.fall_height_over, self.scene.ground, base[:2], feet_xy)
             if fell(self.contract, rot, self.gravity, float(base[2]), ground):
                 fall_time = steps * self.dt
                 break
@@ -412,7 +424,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--hold-heading", action="store_true",
                    help="steer the yaw-rate command back to the spawn heading each step, as training's heading "
                         "commands do, instead of the fixed WZ of --command")
-    p.add_argument("--fall-height-over", choices=("feet", "base"),
+    p.add_argument("--fall-height-over", choices=FALL_HEIGHT_OVER,
                    help="the fall test's base height over the lowest ground under the feet, or over the ground "
                         "under the base (default: what the policy trained with, its policy.json)")
     p.add_argument("--video", help="render episode 0 to this mp4 (PNG frames without a video writer)")

@@ -574,7 +574,8 @@ RESUME_MAY_CHANGE = ("iterations", "chunk", "checkpoint_every", "keep_checkpoint
 # curriculum tiles are of that grid and model), the observation scales (what the policy's inputs mean)
 FORK_MAY_CHANGE = RESUME_MAY_CHANGE + (
     "env.physics.solver_iterations", "env.physics.ls_iterations", "env.physics.contact_timeconst",
-    "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.fall_height_over", "env.edge_margin",
+    "env.rewards", "env.commands", "env.randomization", "env.tilt_termination", "env.fall_height_over",
+    "env.edge_margin",
     "env.terrain.spawn_jitter", "env.noise.level", "env.noise.ang_vel", "env.noise.gravity", "env.noise.joint_pos",
     "env.noise.joint_vel") + tuple(f"ppo.{f.name}" for f in dataclasses.fields(C.PPOConfig) if f.name != "num_steps")
 

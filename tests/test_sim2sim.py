@@ -6,6 +6,7 @@ The policy is the tiny exported SWAQ policy of tests/conftest.py (`tiny_policy`)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -215,6 +216,11 @@ def test_bad_models(tiny_policy, tmp_path, capsys):
         simulate(tiny_policy, None, Sim2SimConfig(seconds=1.0, timestep=0.003))
     with pytest.raises(ContractError, match="needs position servos"):
         simulate(tiny_policy, None, Sim2SimConfig(seconds=1.0, actuation="servo"))
+    no_feet = tmp_path / "no_feet.xml"  # the feet fall test reads the foot sites
+    no_feet.write_text(src.replace('name="FR_foot_site"', 'name="fr_site"'))
+    with pytest.raises(ContractError, match=r"no site\(s\) \['FR_foot_site'\].*--fall-height-over base"):
+        simulate(tiny_policy, no_feet, SHORT)
+    assert simulate(tiny_policy, no_feet, dataclasses.replace(SHORT, fall_height_over="base"))["summary"]["episodes"]
     assert main(["--policy", str(tiny_policy), "--model", str(tmp_path / "none.xml")]) == 2
     assert capsys.readouterr().err.startswith("error: --model")
     assert main(["--policy", str(tmp_path)]) == 2

@@ -77,8 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure_warp()  # Warp's kernel cache under runs/ (before the first Warp model is built)
     try:
         report = evaluate(
-            args.run, checkpoint=args.checkpoint, levels=args.levels, types=args.types, episodes_per_tile=args.episodes_per_tile,
-            command=args.command, max_seconds=args.max_seconds, randomization=not args.no_randomization,
+            args.run, checkpoint=args.checkpoint, levels=args.levels, types=args.types,
+            episodes_per_tile=args.episodes_per_tile, command=args.command, max_seconds=args.max_seconds,
+            randomization=not args.no_randomization,
             seed=args.seed, video=args.video, video_tile=args.video_tile, plots=not args.no_plots,
             out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr), policy=args.policy,
             stochastic=args.stochastic, max_action_std=args.max_action_std)

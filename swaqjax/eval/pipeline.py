@@ -25,9 +25,9 @@ from swaqjax.eval import report as R
 from swaqjax.eval.load import find_checkpoint, load_policy, load_run, restore_params, with_eval_overrides
 from swaqjax.eval.plots import render_episode, write_plots
 from swaqjax.eval.rollout import _Segmented, episode_keys
-from swaqjax.eval.tiles import (DEFAULT_COMMAND, DEFAULT_EPISODES, DEFAULT_MAX_SECONDS, TERRAIN_TYPES, EnvLayout, env_layout,
+from swaqjax.eval.tiles import (DEFAULT_COMMAND, DEFAULT_EPISODES, DEFAULT_MAX_SECONDS, EnvLayout, env_layout,
                                 eval_env_config, max_envs, parse_types, parse_video_tile, resolve_levels,
-                                type_columns)
+                                resolve_types, type_columns)
 from swaqjax.networks.swaq import deployed_params, is_training_only_name
 
 
@@ -239,8 +239,7 @@ def evaluate(
         src.cfg, str(src.run_dir) if src.shipped is None else src.shipped[2]["source"].get("run"),
         None if src.shipped is None else str(src.label), src.iteration,
         R.settings(src.cfg, env, level_list, episodes_per_tile, command, max_seconds, randomization, seed,
-                   len(layout.rows), overrides, sample, layout.present,
-                   [t for t in TERRAIN_TYPES if cols[t] is not None]),
+                   len(layout.rows), overrides, sample, layout.present, resolve_types(None, cols)),
         R.deployed_policy(type(tr.policy.actor).__name__, param_count(actor_vars), n_removed,
                           len(_training_only(actor_vars)), complexity, deterministic=sample is None),
         results, summary, _training(src), complexity)

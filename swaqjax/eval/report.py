@@ -4,8 +4,9 @@ atomically); and `format_report`, the text table the CLI prints.
 
 eval.json (schema "swaqjax.eval/1"):
     run_dir, policy (the policy folder or null), checkpoint, robot, method, device
-    settings: levels, types (evaluated), grid_types (the grid has), episodes_per_tile, command [vx, vy, yaw], max_seconds, steps, ctrl_dt,
-              randomization, noise_level, seed, tile_size, success_distance, num_envs
+    settings: levels, types (evaluated), grid_types (the grid has), episodes_per_tile,
+              command [vx, vy, yaw], max_seconds, steps, ctrl_dt, randomization, noise_level, seed,
+              tile_size, success_distance, num_envs
     deployed_policy: actor, method ("policy"), deterministic, params, decoder_params_removed
               (all training-only params: decoder_*, logvar_*), decoder_leaves_in_evaluated_params
               (training-only submodules left: 0), matches_complexity
@@ -242,7 +243,8 @@ def json_safe(x: Any) -> Any:
 def format_report(report: dict) -> str:
     """The per-type x level table, the training summary and the complexity numbers."""
     s = report["settings"]
-    head = f"{'terrain':<12} {'level':>5} {'success':>8} {'95% CI':>11} {'fall':>6} {'vx err':>7} {'dist [m]':>9} {'time [s]':>9}"
+    head = (f"{'terrain':<12} {'level':>5} {'success':>8} {'95% CI':>11} {'fall':>6} {'vx err':>7} {'dist [m]':>9} "
+            f"{'time [s]':>9}")
     lines = [
         f"{report['robot']} / {report['method']}, checkpoint {report['checkpoint']} of {report.get('policy') or report['run_dir']} "
         f"({report['device']})",
@@ -263,12 +265,14 @@ def format_report(report: dict) -> str:
     def row(name, lvl, st):
         ci = st.get("success_ci95")
         ci_text = f"{ci[0]:.2f}-{ci[1]:.2f}" if ci else ""
-        return (f"{name:<12} {lvl:>5} {num(st['success_rate'], 8, '.2f')} {ci_text:>11} {num(st['fall_rate'], 6, '.2f')} "
-                f"{num(st['vx_error'], 7, '.3f')} {num(st['distance'], 9, '.2f')} {num(st['time_s'], 9, '.2f')}")
+        return (f"{name:<12} {lvl:>5} {num(st['success_rate'], 8, '.2f')} {ci_text:>11} "
+                f"{num(st['fall_rate'], 6, '.2f')} {num(st['vx_error'], 7, '.3f')} {num(st['distance'], 9, '.2f')} "
+                f"{num(st['time_s'], 9, '.2f')}")
 
     for t, per_level in report["results"].items():
         if per_level is None:
-            why = "not evaluated: --types left it out" if t in s.get("grid_types", ()) else "no column of this type in the grid"
+            left_out = t in s.get("grid_types", ())
+            why = "not evaluated: --types left it out" if left_out else "no column of this type in the grid"
             lines.append(f"{t:<12} {'-':>5}   ({why})")
             continue
         for lvl, st in per_level.items():
