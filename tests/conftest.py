@@ -14,11 +14,13 @@ the workers start, so they share it.
 random parameters of the run's shapes and zeros for the rest of the train state: what the export
 reads, without compiling a training iteration. `tiny_policy`: that run exported (a policy folder).
 `load_script`: a script of experiments/ imported as a module, for the tests of its functions.
+`quiet`, `np_leaves`: a silent `train` and a tree's leaves as NumPy arrays, for the training tests.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import io
 import math
 import os
 import tempfile
@@ -37,6 +39,7 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:  # before jax is imported (her
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -71,6 +74,21 @@ def train_config(*overrides: str) -> C.TrainConfig:
 
 def tiny_config(robot: str = "go1", method: str = "swaq") -> C.TrainConfig:
     return C.validate(C.apply_overrides(C.preset(robot, method, "smoke"), TINY))
+
+
+def quiet() -> dict:
+    """`train`'s keyword arguments that silence it (no log lines, progress bar into a buffer)."""
+    return {"log": lambda *a, **k: None, "progress_stream": io.StringIO()}
+
+
+def np_leaves(tree) -> list[np.ndarray]:
+    """Leaves as NumPy arrays (typed PRNG keys as their raw key data), for bitwise comparisons."""
+    out = []
+    for x in jax.tree.leaves(tree):
+        if jnp.issubdtype(x.dtype, jax.dtypes.prng_key):
+            x = jax.random.key_data(x)
+        out.append(np.asarray(jax.device_get(x)))
+    return out
 
 
 def random_like(abstract, rng: np.random.Generator):

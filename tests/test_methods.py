@@ -16,7 +16,6 @@ compilation cache) and one evaluation rollout: ~2 CPU-minutes per method.
 from __future__ import annotations
 
 import dataclasses
-import io
 import math
 import shutil
 from pathlib import Path
@@ -38,6 +37,8 @@ from swaqjax.methods import get_method, make_networks
 from swaqjax.metrics import read_metrics
 from swaqjax.networks import is_training_only_name
 from swaqjax.types import EnvState
+
+from conftest import np_leaves, quiet
 
 TINY = dict(dwaq_history=3, dwaq_encoder_sizes=(16,), dwaq_latent_dim=4, dwaq_decoder_sizes=(16,),
             dwaq_actor_sizes=(16,), transformer_context=4, transformer_dim=16, transformer_layers=1,
@@ -129,10 +130,6 @@ def _cfg(name: str) -> C.TrainConfig:
     return C.apply_overrides(C.preset("go1", name, "smoke"), OVERRIDES + tiny)
 
 
-def _quiet() -> dict:
-    return {"log": lambda *a, **k: None, "progress_stream": io.StringIO()}
-
-
 
 
 @pytest.fixture(scope="module", params=METHODS)
@@ -141,22 +138,13 @@ def smoke(request, tmp_path_factory):
     (as if it had stopped there), resumed to 2: the same program, so it hits the cache."""
     name = request.param
     base = tmp_path_factory.mktemp(name)
-    ts_a = T.train(_cfg(name), base / "a", **_quiet())
+    ts_a = T.train(_cfg(name), base / "a", **quiet())
     shutil.copytree(base / "a", base / "b")
     shutil.rmtree(base / "b" / "checkpoints" / "2")
-    ts_b = T.train(_cfg(name), base / "b", resume=True, **_quiet())
+    ts_b = T.train(_cfg(name), base / "b", resume=True, **quiet())
     yield SimpleNamespace(name=name, dir=base / "a", ts=ts_a, ts_b=ts_b, rows=read_metrics(base / "a" / "metrics.jsonl"),
                           rows_b=read_metrics(base / "b" / "metrics.jsonl"))
     E.clear_cache()
-
-
-def _leaves(tree) -> list[np.ndarray]:
-    out = []
-    for x in jax.tree.leaves(tree):
-        if jnp.issubdtype(x.dtype, jax.dtypes.prng_key):
-            x = jax.random.key_data(x)
-        out.append(np.asarray(jax.device_get(x)))
-    return out
 
 
 def test_smoke_trains_checkpoints_and_resumes(smoke):
@@ -175,7 +163,7 @@ def test_smoke_trains_checkpoints_and_resumes(smoke):
     # resumed == uninterrupted, metrics and the whole state (the history window included)
     drop = lambda r: {k: v for k, v in r.items() if not k.startswith("time/")}  # noqa: E731
     assert [drop(r) for r in smoke.rows_b] == [drop(r) for r in smoke.rows]
-    for x, y in zip(_leaves(T.checkpoint_view(smoke.ts_b)), _leaves(T.checkpoint_view(smoke.ts))):
+    for x, y in zip(np_leaves(T.checkpoint_view(smoke.ts_b)), np_leaves(T.checkpoint_view(smoke.ts))):
         np.testing.assert_array_equal(x, y)
 
 

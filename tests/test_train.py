@@ -48,7 +48,7 @@ from swaqjax.algo import update as U
 from swaqjax.checkpoint import Checkpointer, CheckpointError
 from swaqjax.metrics import read_metrics
 from swaqjax.robots import get_robot
-from conftest import TRAIN_OVERRIDES, train_config
+from conftest import TRAIN_OVERRIDES, np_leaves, quiet, train_config
 
 OVERRIDES = TRAIN_OVERRIDES  # the suite's training run (conftest.py)
 _CFG = train_config()
@@ -100,23 +100,9 @@ _SHARDED_CODE = textwrap.dedent(
 )
 
 
-def _quiet() -> dict:
-    return {"log": lambda *a, **k: None, "progress_stream": io.StringIO()}
-
-
-def _np_leaves(tree) -> list[np.ndarray]:
-    """Leaves as NumPy arrays (typed PRNG keys as their raw key data)."""
-    out = []
-    for x in jax.tree.leaves(tree):
-        if jnp.issubdtype(x.dtype, jax.dtypes.prng_key):
-            x = jax.random.key_data(x)
-        out.append(np.asarray(jax.device_get(x)))
-    return out
-
-
 def _assert_bitwise(a, b) -> None:
     assert jax.tree.structure(a) == jax.tree.structure(b)
-    for i, (x, y) in enumerate(zip(_np_leaves(a), _np_leaves(b))):
+    for i, (x, y) in enumerate(zip(np_leaves(a), np_leaves(b))):
         assert x.dtype == y.dtype and x.shape == y.shape, i
         np.testing.assert_array_equal(x, y, err_msg=f"leaf {i}")
 
@@ -169,9 +155,9 @@ def run_a(tmp_path_factory):
 def run_b(tmp_path_factory):
     """The same run interrupted after 2 iterations (its own config says 2) and resumed to 4."""
     run_dir = tmp_path_factory.mktemp("b") / "run"
-    T.train(dataclasses.replace(_CFG, iterations=2), run_dir, **_quiet())
+    T.train(dataclasses.replace(_CFG, iterations=2), run_dir, **quiet())
     rows_at_2 = read_metrics(run_dir / "metrics.jsonl")
-    ts = T.train(_CFG, run_dir, resume=True, **_quiet())
+    ts = T.train(_CFG, run_dir, resume=True, **quiet())
     return SimpleNamespace(dir=run_dir, ts=ts, rows_at_2=rows_at_2, rows=read_metrics(run_dir / "metrics.jsonl"))
 
 
@@ -190,7 +176,7 @@ def run_group(tmp_path_factory):
 def run_s1(tmp_path_factory):
     """Run A's config with seed 1, on its own (run A's program)."""
     run_dir = tmp_path_factory.mktemp("s1") / "run"
-    ts = T.train(dataclasses.replace(_CFG, seed=1), run_dir, **_quiet())
+    ts = T.train(dataclasses.replace(_CFG, seed=1), run_dir, **quiet())
     return SimpleNamespace(dir=run_dir, ts=ts, rows=read_metrics(run_dir / "metrics.jsonl"))
 
 
@@ -314,7 +300,7 @@ def test_a_checkpoint_from_before_a_new_env_metric_resumes_to_the_same_run(run_a
     with Checkpointer(run_dir, keep=_CFG.keep_checkpoints) as ck:
         ck.save(2, old.replace(env_state=old.env_state.replace(metrics=metrics)))
         assert ck.stored_keys(("env_state", "metrics")) == set(metrics)
-    T.train(_CFG, run_dir, resume=True, **_quiet())
+    T.train(_CFG, run_dir, resume=True, **quiet())
     rows = read_metrics(run_dir / "metrics.jsonl")
     assert [_untimed(r) for r in rows] == [_untimed(r) for r in run_a.rows]
 
@@ -325,7 +311,7 @@ def test_a_checkpoint_from_before_a_new_env_metric_resumes_to_the_same_run(run_a
     with Checkpointer(broken, keep=_CFG.keep_checkpoints) as ck:
         ck.save(2, old.replace(params=params))
     with pytest.raises(CheckpointError, match="does not match the current train state"):
-        T.train(_CFG, broken, resume=True, **_quiet())
+        T.train(_CFG, broken, resume=True, **quiet())
 
 
 def test_a_checkpoint_from_before_the_heading_field_restores_with_the_robots_own_heading(run_a, trainer, tmp_path):
@@ -350,7 +336,7 @@ def test_a_checkpoint_from_before_the_heading_field_restores_with_the_robots_own
     assert np.asarray(got.env_state.info.judged).all()
     _assert_bitwise(got.env_state.info.replace(heading=stored_heading, judged=stored_judged), old.env_state.info)
     _assert_bitwise(got.params, old.params)
-    T.train(_CFG, run_dir, resume=True, **_quiet())
+    T.train(_CFG, run_dir, resume=True, **quiet())
     assert [r["iteration"] for r in read_metrics(run_dir / "metrics.jsonl")] == [0, 1, 2, 3]
 
 
@@ -382,9 +368,9 @@ def test_seed_k_of_a_group_equals_the_single_run_of_seed_k(run_a, run_s1, run_gr
                 if not key.startswith("time/"):
                     assert rg[key] == pytest.approx(rs[key], rel=1e-4, abs=1e-5), (k, rg["iteration"], key)
         group, alone = _restore(run_group.dirs[k], view, 4), _restore(single.dir, view, 4)
-        for i, (x, y) in enumerate(zip(_np_leaves(group.params), _np_leaves(alone.params))):
+        for i, (x, y) in enumerate(zip(np_leaves(group.params), np_leaves(alone.params))):
             np.testing.assert_allclose(x, y, rtol=0, atol=2e-5, err_msg=f"seed {k}: param leaf {i}")
-        ints = [(x, y) for x, y in zip(_np_leaves(group), _np_leaves(alone)) if x.dtype.kind in "biu"]
+        ints = [(x, y) for x, y in zip(np_leaves(group), np_leaves(alone)) if x.dtype.kind in "biu"]
         assert len(ints) > 5
         for x, y in ints:
             np.testing.assert_array_equal(x, y)
@@ -458,7 +444,7 @@ def test_nan_in_one_seed_stops_the_group_and_names_it(run_group, tmp_path):
     with Checkpointer(dirs[0], keep=3) as ck:
         ck.delete(4)
     with pytest.raises(T.TrainingDiverged) as e:
-        T.train_seeds(_CFG, [0, 1], dirs, resume=True, **_quiet())
+        T.train_seeds(_CFG, [0, 1], dirs, resume=True, **quiet())
     msg = str(e.value)
     assert f"NaN/inf in the loss of seed 1 ({dirs[1]}) at iteration 2" in msg and "seed 0" not in msg
     assert "training stopped for all 2 seeds at iteration 2" in msg and "checkpoint of every seed is iteration 2" in msg
@@ -510,7 +496,7 @@ def test_group_refusals_say_what_to_do(run_group, tmp_path, capsys):
     with Checkpointer(dirs[1], keep=3) as ck:
         ck.delete(4)
     with pytest.raises(ValueError) as e:
-        T.train_seeds(_CFG, [0, 1], dirs, resume=True, **_quiet())
+        T.train_seeds(_CFG, [0, 1], dirs, resume=True, **quiet())
     msg = str(e.value)
     assert "at different iterations" in msg and f"{dirs[0]}: iteration 4" in msg and f"{dirs[1]}: iteration 2" in msg
     assert f"--resume --run {dirs[1]} --iterations 4" in msg and str(dirs[0] / "checkpoints" / "4") in msg
@@ -521,18 +507,18 @@ def test_group_refusals_say_what_to_do(run_group, tmp_path, capsys):
     # a seed's run dir missing
     shutil.rmtree(dirs[1])
     with pytest.raises(FileNotFoundError, match=re.escape(f"{dirs[1]} (seed 1) does not exist")) as e:
-        T.train_seeds(_CFG, [0, 1], dirs, resume=True, **_quiet())
+        T.train_seeds(_CFG, [0, 1], dirs, resume=True, **quiet())
     assert "(--seeds 0)" in str(e.value)
     assert T.main(cli) == 2
     assert capsys.readouterr().err.startswith(f"error: --resume: run directory {dirs[1]} (seed 1) does not exist")
 
     # a fresh start over a group's checkpoints; a config that is not the group's
     with pytest.raises(FileExistsError, match="already holds checkpoints"):
-        T.train_seeds(_CFG, [0, 1], dirs, **_quiet())
+        T.train_seeds(_CFG, [0, 1], dirs, **quiet())
     with pytest.raises(ValueError, match=r"ppo\.learning_rate: saved 0\.001, now 0\.002"):
-        T.train_seeds(C.apply_overrides(_CFG, ["ppo.learning_rate=2e-3"]), [0], dirs[:1], resume=True, **_quiet())
+        T.train_seeds(C.apply_overrides(_CFG, ["ppo.learning_rate=2e-3"]), [0], dirs[:1], resume=True, **quiet())
     with pytest.raises(ValueError, match="one run directory per seed"):
-        T.train_seeds(_CFG, [0, 1], dirs[:1], **_quiet())
+        T.train_seeds(_CFG, [0, 1], dirs[:1], **quiet())
     assert [r["iteration"] for r in read_metrics(dirs[0] / "metrics.jsonl")] == [0, 1, 2, 3]  # nothing touched
 
 
@@ -575,7 +561,7 @@ def test_sharded_envs_match_unsharded_update(run_a, sharded_proc):
         # the share of weights that differ by > 1e-6, over all weights (a 12-weight leaf such as the
         # log-std may hold one such weight, 8 % of the leaf)
         moved = []
-        for i, (x, y) in enumerate(zip(_np_leaves(sharded.params), _np_leaves(single.params))):
+        for i, (x, y) in enumerate(zip(np_leaves(sharded.params), np_leaves(single.params))):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-4, err_msg=f"{run_dir}: param leaf {i}")
             moved.append((np.abs(x - y) > 1e-6).ravel())
         assert np.mean(np.concatenate(moved)) < 0.01, f"{run_dir}: {np.mean(np.concatenate(moved)):.3%} of the weights moved"
@@ -672,7 +658,7 @@ def test_action_std_warning_when_the_std_has_doubled_once_per_run_and_named_in_a
 def test_nan_loss_stops_fresh_run(tmp_path):
     run_dir = tmp_path / "nan"
     with pytest.raises(T.TrainingDiverged) as e:
-        T.train(C.apply_overrides(_CFG, ["ppo.learning_rate=1e30"]), run_dir, **_quiet())
+        T.train(C.apply_overrides(_CFG, ["ppo.learning_rate=1e30"]), run_dir, **quiet())
     msg = str(e.value)
     assert "iteration 0" in msg and "checkpoint is none" in msg and "learning_rate" in msg
     assert read_metrics(run_dir / "metrics.jsonl") == []
@@ -690,7 +676,7 @@ def test_nan_loss_after_checkpoint_names_it_and_keeps_good_rows(run_a, tmp_path)
     with Checkpointer(run_dir, keep=_CFG.keep_checkpoints, config=C.to_dict(_CFG)) as ck:
         ck.save(2, state)  # also drops checkpoint 4
     with pytest.raises(T.TrainingDiverged) as e:
-        T.train(_CFG, run_dir, resume=True, **_quiet())
+        T.train(_CFG, run_dir, resume=True, **quiet())
     msg = str(e.value)
     assert "iteration 2" in msg and f"checkpoint is iteration 2 in {run_dir / 'checkpoints'}" in msg
     rows = read_metrics(run_dir / "metrics.jsonl")
@@ -706,17 +692,17 @@ def test_nan_loss_after_checkpoint_names_it_and_keeps_good_rows(run_a, tmp_path)
 def test_resume_errors(run_a, tmp_path):
     missing = tmp_path / "no_such_run"
     with pytest.raises(FileNotFoundError, match=re.escape(str(missing))):
-        T.train(_CFG, missing, resume=True, **_quiet())
+        T.train(_CFG, missing, resume=True, **quiet())
     assert not missing.exists()
 
     run_dir = tmp_path / "copy"
     shutil.copytree(run_a.dir, run_dir)
     before = (run_dir / "config.json").read_text()
     with pytest.raises(ValueError, match=r"ppo\.learning_rate: saved 0\.001, now 0\.002") as e:
-        T.train(C.apply_overrides(_CFG, ["ppo.learning_rate=2e-3"]), run_dir, resume=True, **_quiet())
+        T.train(C.apply_overrides(_CFG, ["ppo.learning_rate=2e-3"]), run_dir, resume=True, **quiet())
     assert "1 setting(s) differ" in str(e.value)
     with pytest.raises(FileExistsError, match="--resume"):
-        T.train(_CFG, run_dir, **_quiet())
+        T.train(_CFG, run_dir, **quiet())
     assert (run_dir / "config.json").read_text() == before  # neither touched the run
     assert read_metrics(run_dir / "metrics.jsonl") == run_a.rows
 
@@ -729,7 +715,7 @@ def test_corrupt_checkpoint_on_resume(run_a, tmp_path):
     with open(victim, "r+b") as f:
         f.truncate(victim.stat().st_size // 2)
     with pytest.raises(CheckpointError) as e:
-        T.train(_CFG, run_dir, resume=True, **_quiet())
+        T.train(_CFG, run_dir, resume=True, **quiet())
     msg = str(e.value)
     assert f"checkpoint {step.absolute()} cannot be read" in msg and "--checkpoint 2" in msg
 

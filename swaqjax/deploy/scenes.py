@@ -36,7 +36,6 @@ so the robot's feet decide). `Scene.ground(xy)` is the height of the ground unde
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import mujoco
 import numpy as np
