@@ -237,10 +237,14 @@ def test_scene_ground_is_mujocos(kind):
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     rng = np.random.default_rng(0)
-    if kind == "rough":  # tile centres, and the flat ground around the tiles
+    if kind == "rough":  # tile centres, points within the 4 cm of a seam the chamfers reach, the ground around
         xy = np.stack([START + ROUGH_CELL * (rng.integers(0, 50, 300) + 0.5),
                        -2 + ROUGH_CELL * (rng.integers(0, 20, 300) + 0.5)], -1)
-        xy = np.concatenate([xy, np.stack([rng.uniform(-2, START - 0.05, 50), rng.uniform(-3.5, 3.5, 50)], -1),
+        along = ROUGH_CELL * rng.integers(1, 20, (2, 200)) + rng.uniform(-0.04, 0.04, (2, 200))  # by a seam
+        across = ROUGH_CELL * (rng.integers(0, 20, (2, 200)) + rng.uniform(0.0, 1.0, (2, 200)))  # anywhere
+        seams = np.concatenate([np.stack([START + along[0], -2 + across[0]], -1),
+                                np.stack([START + across[1], -2 + along[1]], -1)])
+        xy = np.concatenate([xy, seams, np.stack([rng.uniform(-2, START - 0.05, 50), rng.uniform(-3.5, 3.5, 50)], -1),
                              np.stack([rng.uniform(START, 11.0, 50), rng.uniform(2.05, 3.5, 50)], -1)])
     else:
         xy = np.stack([rng.uniform(-2, 9, 400), rng.uniform(-3.5, 3.5, 400)], -1)
@@ -287,6 +291,22 @@ def test_a_foot_sunk_into_the_ground_is_pushed_out_not_in(kind):
         push = _pushes_on_a_sunk_foot(scene, centre)
         assert len(push) and push[:, 2].max() > 0.9, (centre, push)  # out through the surface
         assert push[:, 0].max() < 0.1, (centre, push)  # nothing pushes it forward (into the next riser)
+
+
+def test_a_foot_in_the_seam_of_two_rough_tiles_is_lifted():
+    """Where two rough tiles meet, a foot that sinks past its radius (a Go1 foot landing on the
+    seam of two tiles 5 mm apart in height sank 2-4 cm and stayed there for 2 s, then the robot
+    fell: twenty-fifth session) is pushed up by both tiles, not sideways by each against the other
+    (what two boxes' vertical side faces did). Seams along x and y and a corner of four tiles, the
+    centre 2.5 cm under the lower top."""
+    scene = make_scene("rough", 0.6, seed=3)
+    x, y = START + 5 * ROUGH_CELL, -2 + 8 * ROUGH_CELL
+    for cx, cy in [(x, y + ROUGH_CELL / 2), (x + ROUGH_CELL / 2, y), (x, y), (x + 0.004, y + 0.5 * ROUGH_CELL)]:
+        around = [(cx + dx, cy + dy) for dx in (-0.01, 0.01) for dy in (-0.01, 0.01)]
+        centre = (cx, cy, min(float(scene.ground(np.array(p))) for p in around) - 0.025)
+        push = _pushes_on_a_sunk_foot(scene, centre)
+        assert len(push) >= 2, (centre, push)  # in two tiles (or four) at once
+        assert push[:, 2].min() > 0.4, (centre, push)  # every one of them lifts it
 
 
 def test_robustness_table(tiny_policy, tmp_path):

@@ -7,7 +7,9 @@ The robot starts at the origin facing +x on flat ground; the obstacle begins `ST
     slope   a ramp of grade `grade` (rise / run) over `RAMP` m on the plane, then flat on top (one
             convex mesh)
     rough   `ROUGH_LENGTH` m of 0.2 m square tiles at heights U(-a/2, a/2) (`amplitude` a m
-            peak to peak), between a box run-up and a box beyond, all at height 0
+            peak to peak), between a run-up and a stretch beyond, all at height 0; every tile
+            and its surroundings a convex frustum whose sides slope out `ROUGH_SIDE_RUN` m per
+            metre down
 
 No scene is a heightfield. Native MuJoCo collides a heightfield as a union of triangular prisms,
 one convex collision each; once a foot sphere sinks about its radius into the soft contact (the
@@ -22,9 +24,14 @@ from its riser to the end of the scene under the steps above it (with one box pe
 landing within a centimetre of a tread's back edge sank through it, pushed sideways by the box's
 back face), and the ramp and the top after it are one solid. The rough tiles are the training
 noise without its bilinear interpolation, i.e. steps of up to `amplitude` between neighbouring
-tiles: harder, not easier. They are the one place inner faces remain, where two tiles meet: a
-foot whose centre sinks below a tile's top within a few millimetres of its edge is pushed
-sideways; one box per tile cannot reach under a neighbour as the stairs do.
+tiles: harder, not easier. Where two tiles meet there must be inner faces; as vertical box faces
+they trapped feet: a foot landing on the seam of two tiles sank past its radius, the two boxes'
+nearest faces were their side faces, and they pushed it sideways against each other with nothing
+pushing it up (a Go1 foot held 2-4 cm deep for 2 s, then the fall; docs/RESULTS.md, twenty-fifth
+session). So each tile is a frustum whose sides slope out as they go down: an inner face's
+normal points up as much as sideways (sin 27 deg = 0.45 of it at `ROUGH_SIDE_RUN` 0.5), the pushes
+of two tiles on a foot in their seam add up to a lift, and a step between two tiles is a riser
+with a 27-degree chamfer at its foot (a run of half its height, <= 4 cm at the top level).
 
 `difficulty` d in [0, 1] sets the obstacle as the training curriculum does at level d x 9 (the
 paper's terrain: riser 0.25 d m, tread 0.315 m, grade 0.35 d, rough amplitude 0.08 d m; see
@@ -54,6 +61,8 @@ ROUGH_CELL = 0.2  # [m] coarse noise grid (the training terrain's)
 ROUGH_QUANTUM = 0.005  # [m]
 ROUGH_LENGTH = 10.0  # [m] of tiles along +x
 ROUGH_HALF_WIDTH = 2.0  # [m] of tiles either side of the path
+ROUGH_SIDE_RUN = 0.5  # [m / m] how far a rough tile's sides reach out per metre down (27 deg from vertical)
+ROUGH_DEPTH = 0.15  # [m] how far a rough tile reaches below its top
 DEFAULT_DIFFICULTY = 0.4
 RGBA = (0.62, 0.66, 0.72, 1.0)
 
@@ -90,11 +99,7 @@ class Scene:
             return self.riser * k
         if self.kind == "slope":
             return self.grade * np.clip(xy[..., 0] - START, 0.0, RAMP)
-        col = np.floor((xy[..., 0] - START) / ROUGH_CELL).astype(int)
-        row = np.floor((xy[..., 1] + ROUGH_HALF_WIDTH) / ROUGH_CELL).astype(int)
-        rows, cols = self.tiles.shape
-        inside = (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
-        return np.where(inside, self.tiles[np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1)], 0.0)
+        return _rough_ground(self.tiles, xy)
 
     def add_to(self, spec: mujoco.MjSpec) -> None:
         """Add this ground (and a light) to a robot's MjSpec before it is compiled."""
@@ -111,7 +116,7 @@ class Scene:
         if self.kind == "slope" and self.grade > 0:
             _add_ramp(spec, self.grade, common)
         if self.kind == "rough":
-            _add_tiles(world, self.tiles, common)
+            _add_tiles(spec, self.tiles, common)
 
 
 def _box(world: mujoco.MjsBody, name: str, x: tuple[float, float], y: tuple[float, float], top: float,
@@ -122,18 +127,65 @@ def _box(world: mujoco.MjsBody, name: str, x: tuple[float, float], y: tuple[floa
                    pos=[(x[0] + x[1]) / 2, (y[0] + y[1]) / 2, top - depth / 2], **common)
 
 
-def _add_tiles(world: mujoco.MjsBody, tiles: np.ndarray, common: dict) -> None:
-    """The rough scene: a run-up box, the tiles from x = START, a box beyond them and at their sides."""
-    rows, cols = tiles.shape
+def _surroundings(cols: int) -> list[tuple[str, float, float, float, float, float]]:
+    """The rough scene's ground around `cols` columns of tiles as (name, x0, x1, y0, y1, top) [m]:
+    a run-up, the ground beyond the tiles and at their sides, all at 0."""
     end, w = START + cols * ROUGH_CELL, ROUGH_HALF_WIDTH
-    _box(world, "runup", (-5.0, START), (-HALF_WIDTH, HALF_WIDTH), 0.0, common)
-    _box(world, "beyond", (end, LENGTH), (-HALF_WIDTH, HALF_WIDTH), 0.0, common)
-    _box(world, "left", (START, end), (w, HALF_WIDTH), 0.0, common)
-    _box(world, "right", (START, end), (-HALF_WIDTH, -w), 0.0, common)
+    return [("runup", -5.0, START, -HALF_WIDTH, HALF_WIDTH, 0.0), ("beyond", end, LENGTH, -HALF_WIDTH, HALF_WIDTH, 0.0),
+            ("left", START, end, w, HALF_WIDTH, 0.0), ("right", START, end, -HALF_WIDTH, -w, 0.0)]
+
+
+def _rough_rects(tiles: np.ndarray) -> list[tuple[str, float, float, float, float, float]]:
+    """The rough scene's solids as (name, x0, x1, y0, y1, top) [m]: the surroundings and the
+    tiles from x = START ([rows (y), cols (x)] heights `tiles`)."""
+    rows, cols = tiles.shape
+    w = ROUGH_HALF_WIDTH
+    out = _surroundings(cols)
     for i in range(rows):
         for j in range(cols):
             x0, y0 = START + j * ROUGH_CELL, -w + i * ROUGH_CELL
-            _box(world, f"tile_{i}_{j}", (x0, x0 + ROUGH_CELL), (y0, y0 + ROUGH_CELL), float(tiles[i, j]), common)
+            out.append((f"tile_{i}_{j}", x0, x0 + ROUGH_CELL, y0, y0 + ROUGH_CELL, float(tiles[i, j])))
+    return out
+
+
+def _frustum_height(xy: np.ndarray, x0: float, x1: float, y0: float, y1: float, top: float) -> np.ndarray:
+    """[...] the height of a rough frustum's surface over xy [..., 2]: its top over [x0, x1] x
+    [y0, y1], lower by 1 / ROUGH_SIDE_RUN per metre beyond it (its sides are planes, so the
+    farther of the x and y distances counts)."""
+    x, y = xy[..., 0], xy[..., 1]
+    beyond = np.maximum.reduce([np.zeros_like(x), x - x1, x0 - x, y - y1, y0 - y])
+    return top - beyond / ROUGH_SIDE_RUN
+
+
+def _rough_ground(tiles: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """[...] the rough scene's ground height under xy [..., 2]: the highest of the frusta there
+    (the surroundings and the 3 x 3 tiles around xy: a side reaches at most amplitude x
+    ROUGH_SIDE_RUN <= 4 cm beyond its tile)."""
+    rows, cols = tiles.shape
+    h = np.max([_frustum_height(xy, *r[1:]) for r in _surroundings(cols)], axis=0)
+    col = np.floor((xy[..., 0] - START) / ROUGH_CELL).astype(int)
+    row = np.floor((xy[..., 1] + ROUGH_HALF_WIDTH) / ROUGH_CELL).astype(int)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            r, c = row + dr, col + dc
+            ok = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+            rc, cc = np.clip(r, 0, rows - 1), np.clip(c, 0, cols - 1)
+            x0, y0 = START + cc * ROUGH_CELL, -ROUGH_HALF_WIDTH + rc * ROUGH_CELL
+            tile = _frustum_height(xy, x0, x0 + ROUGH_CELL, y0, y0 + ROUGH_CELL, tiles[rc, cc])
+            h = np.where(ok, np.maximum(h, tile), h)
+    return h
+
+
+def _add_tiles(spec: mujoco.MjSpec, tiles: np.ndarray, common: dict) -> None:
+    """The rough scene (`_rough_rects`), each solid a convex mesh: its top rectangle, and a bottom
+    ROUGH_DEPTH lower and wider by ROUGH_SIDE_RUN x ROUGH_DEPTH on every side."""
+    s = ROUGH_SIDE_RUN * ROUGH_DEPTH
+    for name, x0, x1, y0, y1, top in _rough_rects(tiles):
+        bottom = top - ROUGH_DEPTH
+        vertices = [(x, y, top) for x in (x0, x1) for y in (y0, y1)]
+        vertices += [(x, y, bottom) for x in (x0 - s, x1 + s) for y in (y0 - s, y1 + s)]
+        spec.add_mesh(name=name, uservert=np.asarray(vertices, np.float64).ravel().tolist())
+        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, **common)
 
 
 def _add_ramp(spec: mujoco.MjSpec, grade: float, common: dict) -> None:
