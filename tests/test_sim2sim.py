@@ -302,8 +302,8 @@ def test_a_foot_in_the_seam_of_two_rough_tiles_is_lifted():
     scene = make_scene("rough", 0.6, seed=3)
     x, y = START + 5 * ROUGH_CELL, -2 + 8 * ROUGH_CELL
     for cx, cy in [(x, y + ROUGH_CELL / 2), (x + ROUGH_CELL / 2, y), (x, y), (x + 0.004, y + 0.5 * ROUGH_CELL)]:
-        around = [(cx + dx, cy + dy) for dx in (-0.01, 0.01) for dy in (-0.01, 0.01)]
-        centre = (cx, cy, min(float(scene.ground(np.array(p))) for p in around) - 0.025)
+        around = np.array([(cx + dx, cy + dy) for dx in (-0.01, 0.01) for dy in (-0.01, 0.01)])
+        centre = (cx, cy, float(scene.ground(around).min()) - 0.025)
         push = _pushes_on_a_sunk_foot(scene, centre)
         assert len(push) >= 2, (centre, push)  # in two tiles (or four) at once
         assert push[:, 2].min() > 0.4, (centre, push)  # every one of them lifts it

@@ -135,17 +135,18 @@ def _surroundings(cols: int) -> list[tuple[str, float, float, float, float, floa
             ("left", START, end, w, HALF_WIDTH, 0.0), ("right", START, end, -HALF_WIDTH, -w, 0.0)]
 
 
+def _tile_rect(row, col) -> tuple:
+    """(x0, x1, y0, y1) [m] of the rough tile at `row` (y), `col` (x): ints or int arrays."""
+    x0, y0 = START + col * ROUGH_CELL, -ROUGH_HALF_WIDTH + row * ROUGH_CELL
+    return x0, x0 + ROUGH_CELL, y0, y0 + ROUGH_CELL
+
+
 def _rough_rects(tiles: np.ndarray) -> list[tuple[str, float, float, float, float, float]]:
     """The rough scene's solids as (name, x0, x1, y0, y1, top) [m]: the surroundings and the
     tiles from x = START ([rows (y), cols (x)] heights `tiles`)."""
     rows, cols = tiles.shape
-    w = ROUGH_HALF_WIDTH
-    out = _surroundings(cols)
-    for i in range(rows):
-        for j in range(cols):
-            x0, y0 = START + j * ROUGH_CELL, -w + i * ROUGH_CELL
-            out.append((f"tile_{i}_{j}", x0, x0 + ROUGH_CELL, y0, y0 + ROUGH_CELL, float(tiles[i, j])))
-    return out
+    return _surroundings(cols) + [(f"tile_{i}_{j}", *_tile_rect(i, j), float(tiles[i, j]))
+                                  for i in range(rows) for j in range(cols)]
 
 
 def _frustum_height(xy: np.ndarray, x0: float, x1: float, y0: float, y1: float, top: float) -> np.ndarray:
@@ -170,8 +171,7 @@ def _rough_ground(tiles: np.ndarray, xy: np.ndarray) -> np.ndarray:
             r, c = row + dr, col + dc
             ok = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
             rc, cc = np.clip(r, 0, rows - 1), np.clip(c, 0, cols - 1)
-            x0, y0 = START + cc * ROUGH_CELL, -ROUGH_HALF_WIDTH + rc * ROUGH_CELL
-            tile = _frustum_height(xy, x0, x0 + ROUGH_CELL, y0, y0 + ROUGH_CELL, tiles[rc, cc])
+            tile = _frustum_height(xy, *_tile_rect(rc, cc), tiles[rc, cc])
             h = np.where(ok, np.maximum(h, tile), h)
     return h
 
@@ -184,8 +184,13 @@ def _add_tiles(spec: mujoco.MjSpec, tiles: np.ndarray, common: dict) -> None:
         bottom = top - ROUGH_DEPTH
         vertices = [(x, y, top) for x in (x0, x1) for y in (y0, y1)]
         vertices += [(x, y, bottom) for x in (x0 - s, x1 + s) for y in (y0 - s, y1 + s)]
-        spec.add_mesh(name=name, uservert=np.asarray(vertices, np.float64).ravel().tolist())
-        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, **common)
+        _add_convex(spec, name, vertices, common)
+
+
+def _add_convex(spec: mujoco.MjSpec, name: str, vertices: list[tuple[float, float, float]], common: dict) -> None:
+    """A world geom `name`: the convex hull of `vertices` [m] as a mesh."""
+    spec.add_mesh(name=name, uservert=np.asarray(vertices, np.float64).ravel().tolist())
+    spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, **common)
 
 
 def _add_ramp(spec: mujoco.MjSpec, grade: float, common: dict) -> None:
@@ -195,9 +200,7 @@ def _add_ramp(spec: mujoco.MjSpec, grade: float, common: dict) -> None:
     the surface that a sunk foot is pushed forward through."""
     top = grade * RAMP
     profile = [(START, 0.0), (START + RAMP, top), (LENGTH, top), (LENGTH, -BOX_DEPTH), (START, -BOX_DEPTH)]
-    vertices = [(x, y, z) for x, z in profile for y in (-HALF_WIDTH, HALF_WIDTH)]
-    spec.add_mesh(name="ramp", uservert=np.asarray(vertices, np.float64).ravel().tolist())
-    spec.worldbody.add_geom(name="ramp", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="ramp", **common)
+    _add_convex(spec, "ramp", [(x, y, z) for x, z in profile for y in (-HALF_WIDTH, HALF_WIDTH)], common)
 
 
 def _rough_tiles(amplitude: float, seed: int) -> np.ndarray:
