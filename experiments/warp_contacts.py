@@ -1,6 +1,7 @@
 """MJX-Warp's heightfield contacts checked for plausibility, env-step by env-step.
 
     python experiments/warp_contacts.py --robot g1 --num-envs 92 --steps 200 [--set ...] [--json F]
+    python experiments/warp_contacts.py --robot g1 --num-envs 92 --steps 200 --sphere-feet   # the collider, not the shape?
 
 Runs warp_parity's open-loop rollout (same spawns, domains and actions for the same N, seed and
 overrides) under Warp, one control step at a time. After each step every contact of the last
@@ -13,9 +14,16 @@ and checked against the geometry it belongs to, as `mj_step` left it (the contac
 * `too_deep`: its penetration depth exceeds that geom's bounding diameter, which a geom resting on
   or stepping into the terrain cannot reach.
 
+`--sphere-feet` replaces each foot capsule of the robot by two spheres of its radius at the ends of
+its segment (the first keeps the capsule's name and contact sensor), to ask whether a failure is
+the capsule path's or the heightfield collider's (MuJoCo Warp sends both through the same
+convex GJK/EPA per heightfield prism). Only the last of a control step's physics substeps is
+checked; `warp_blowup.py --substeps K` looks inside one.
+
 Either is a collider failure, not physics: native MuJoCo (float64) at the same configuration
 gives contacts within a centimetre of the foot (docs/RESULTS.md, fourteenth session). Printed: how
-many env-steps and contacts failed, the first few (step, env, terrain, geom, depth, distance
+many env-steps and contacts failed, the penetration of the plausible ones (median, 99th percentile,
+maximum), the first few failures (step, env, terrain, geom, depth, distance
 from the geom), and the first blown-up env-step by warp_parity's criterion, to relate the two.
 Exit status 0 unless a run fails.
 """
@@ -36,6 +44,34 @@ import warp_parity as W  # noqa: E402
 from swaqjax.config import TERRAIN_TYPES  # noqa: E402
 
 SHOW = 10  # failed contacts printed
+
+
+def sphere_feet(spec: mujoco.MjSpec, robot) -> mujoco.MjSpec:
+    """`spec` with each capsule of `robot.feet_geoms` replaced by two spheres (its radius) at the
+    ends of its segment: the first keeps the capsule's name, the second is named `<name>_b`."""
+    for name in (g for foot in robot.feet_geoms for g in foot):
+        g = spec.geom(name)
+        if g.type != mujoco.mjtGeom.mjGEOM_CAPSULE:
+            raise ValueError(f"--sphere-feet: {robot.name}'s foot geom {name!r} is not a capsule")
+        radius, half = float(g.size[0]), float(g.size[1])
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, np.asarray(g.quat, np.float64))
+        axis, centre = rot.reshape(3, 3)[:, 2], np.asarray(g.pos, np.float64)  # a capsule lies along its z
+        g.parent.add_geom(name=name + "_b", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0],
+                          pos=list(centre + half * axis), contype=g.contype, conaffinity=g.conaffinity,
+                          condim=g.condim, group=g.group, friction=list(g.friction), solref=list(g.solref),
+                          priority=g.priority)
+        g.type, g.size, g.pos, g.quat = mujoco.mjtGeom.mjGEOM_SPHERE, [radius, 0, 0], list(centre - half * axis), [1, 0, 0, 0]
+    return spec
+
+
+def use_sphere_feet() -> None:
+    """Every env this process builds gets `sphere_feet` (the env compiles its scene from
+    `swaqjax.env.model.load_spec`)."""
+    import swaqjax.env.model as model
+
+    load = model.load_spec
+    model.load_spec = lambda robot: sphere_feet(load(robot), robot)
 
 
 def check(contacts: dict[str, np.ndarray], geom_xpos: np.ndarray, rbound: np.ndarray, reach: float) -> np.ndarray:
@@ -68,13 +104,14 @@ def scan(args: argparse.Namespace) -> dict:
     rbound[m.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD] = 0.0
     state, actions = W.start(env, args)
     vstep = jax.jit(jax.vmap(env.step))
-    failed, total, steps_failed, blown, first = 0, 0, set(), [], []
+    failed, total, steps_failed, blown, first, depths = 0, 0, set(), [], [], []
     for t in range(args.steps):
         state = vstep(state, actions[t])
         c = read_contacts(state.data)
         bad = check(c, np.asarray(state.data.geom_xpos, np.float64), rbound, args.reach)
         total += bad.size
         failed += int(bad.sum())
+        depths.append(-c["dist"][~bad])
         for k in np.nonzero(bad)[0]:
             e = int(c["world"][k])
             steps_failed.add((t, e))
@@ -88,9 +125,13 @@ def scan(args: argparse.Namespace) -> dict:
         step = {k: np.asarray(v)[None] for k, v in W.step_terms(state.metrics).items()}  # as a [1, N] record
         blown += [(t, int(e)) for e in np.nonzero(W.blown(step)[0])[0]]
     env_steps = args.steps * args.num_envs
+    depth = np.maximum(np.concatenate(depths), 0.0) if depths else np.zeros(1)
     return {"robot": args.robot, "num_envs": args.num_envs, "steps": args.steps, "overrides": list(args.set),
+            "sphere_feet": bool(getattr(args, "sphere_feet", False)),
             "reach_m": args.reach, "env_steps": env_steps, "contacts": total, "failed_contacts": failed,
             "failed_env_steps": len(steps_failed), "failed_per_env_step": len(steps_failed) / env_steps,
+            "plausible_depth_m": {q: round(float(np.quantile(depth, f)), 4) for q, f in
+                                  (("p50", 0.5), ("p99", 0.99), ("max", 1.0))},
             "first_failed": first, "blown_env_steps": len(blown), "first_blown": blown[:SHOW],
             "device": f"{jax.devices()[0].device_kind} ({jax.default_backend()})"}
 
@@ -99,14 +140,18 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     W.add_rollout_args(p, steps=200)
     p.add_argument("--reach", type=float, default=0.05, help="m beyond a geom's bounding sphere (default 0.05)")
+    p.add_argument("--sphere-feet", action="store_true", help="each foot capsule as two spheres (see above)")
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
     if not W.warp_ready():
         return 2
+    if args.sphere_feet:
+        use_sphere_feet()
     r = scan(args)
     print(f"[contacts] {r['failed_contacts']} of {r['contacts']} contacts implausible, in {r['failed_env_steps']} of "
           f"{r['env_steps']} env-steps ({r['failed_per_env_step']:.2e} per env-step); blown-up env-steps: "
           f"{r['blown_env_steps']} {r['first_blown']}")
+    print(f"  penetration of the plausible ones (m): {r['plausible_depth_m']}")
     for f in r["first_failed"]:
         print(f"  step {f['step']:4} env {f['env']:4} {f['terrain']:>12} level {f['level']}: {f['geom']} depth "
               f"{f['depth_m']} m, {f['from_geom_m']} m from the geom")
