@@ -66,3 +66,15 @@ def test_the_cli_slims_the_mjx_wheel_only_and_refuses_an_empty_folder(tmp_path, 
 @pytest.mark.parametrize("line", ["", "a,b,c"])
 def test_slim_record_keeps_what_stays(line):
     assert SW.slim_record(f"{line}\nx/test_data/y,h,1\n", {"x/test_data/y"}).strip() == line
+
+
+def test_the_core_wheel_keeps_what_mujoco_imports_and_loses_docs_headers_tests_and_the_viewer():
+    names = ["mujoco/__init__.py", "mujoco/libmujoco.so.4.0.1", "mujoco/_structs.cpython-312-x86_64-linux-gnu.so",
+             "mujoco/_render.cpython-312-x86_64-linux-gnu.so", "mujoco/plugin/libsensor.so", "mujoco/viewer.py",
+             "mujoco/rendering/classic/renderer.py", "mujoco/doc/XMLreference.rst", "mujoco/include/mujoco/mujoco.h",
+             "mujoco/testdata/msh.xml", "mujoco/sysid/__init__.py", "mujoco/bindings_test.py",
+             "mujoco/_simulate.cpython-312-x86_64-linux-gnu.so", "mujoco_core-4.0.1.dist-info/RECORD"]
+    gone = set(SW.dropped(names, SW.DROP["mujoco_core-"]))
+    assert gone == {"mujoco/doc/XMLreference.rst", "mujoco/include/mujoco/mujoco.h", "mujoco/testdata/msh.xml",
+                    "mujoco/sysid/__init__.py", "mujoco/bindings_test.py",
+                    "mujoco/_simulate.cpython-312-x86_64-linux-gnu.so"}

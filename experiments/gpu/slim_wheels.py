@@ -3,8 +3,12 @@ kept run's resume pack fit the 64 MiB a device call carries.
 
 mujoco-mjx's wheel is 6.9 MB compressed, 6.2 MB of it `mujoco/mjx/test_data/` (the meshes and
 textures of MJX's own tests: barkour, shadow hand, humanoid), which nothing outside MJX's test
-files reads. The wheel is rewritten in place without those files and with its RECORD updated
-(so pip installs it as any wheel); a wheel already slimmed is left alone.
+files reads. mujoco-core's 9.7 MB hold 1.4 MB that no training, eval or bench call imports: the
+reStructuredText docs, the C headers, the test data and tests, the system-identification
+package and the interactive viewer's extension (`mujoco.viewer`, which needs a display the GPU
+machine has not; the offscreen renderer stays). Each wheel is rewritten in place without those
+files and with its RECORD updated (so pip installs it as any wheel); a wheel already slimmed is
+left alone.
 
     python experiments/gpu/slim_wheels.py            # after ../shared/tools/gpu-wheels
     python experiments/gpu/slim_wheels.py --check    # say what would go, change nothing
@@ -13,18 +17,27 @@ files reads. The wheel is rewritten in place without those files and with its RE
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import sys
 import zipfile
 from pathlib import Path
 
 WHEEL_DIR = Path(".whl")
-# wheel name prefix -> path prefixes inside it that are never imported at run time
-DROP = {"mujoco_mjx-": ("mujoco/mjx/test_data/",)}
+# wheel name prefix -> the members inside it never imported at run time: a path prefix, or a
+# pattern with a wildcard (fnmatch: `*` crosses folders)
+DROP = {
+    "mujoco_mjx-": ("mujoco/mjx/test_data/",),
+    "mujoco_core-": ("mujoco/doc/", "mujoco/include/", "mujoco/testdata/", "mujoco/sysid/",
+                     "mujoco/_simulate.", "mujoco/*_test.py"),
+}
 
 
-def dropped(names: list[str], prefixes: tuple[str, ...]) -> list[str]:
-    """The members of a wheel (its `names`) under one of `prefixes`."""
-    return [n for n in names if n.startswith(prefixes)]
+def dropped(names: list[str], patterns: tuple[str, ...]) -> list[str]:
+    """The members of a wheel (its `names`) under one of `patterns`' prefixes, or matching one
+    of its wildcard patterns."""
+    prefixes = tuple(p for p in patterns if "*" not in p)
+    globs = [p for p in patterns if "*" in p]
+    return [n for n in names if n.startswith(prefixes) or any(fnmatch.fnmatchcase(n, g) for g in globs)]
 
 
 def slim_record(record: str, gone: set[str]) -> str:
@@ -33,12 +46,12 @@ def slim_record(record: str, gone: set[str]) -> str:
     return "\n".join(keep) + "\n"
 
 
-def slim_wheel(path: Path, prefixes: tuple[str, ...], check: bool = False) -> tuple[int, int]:
-    """Rewrite the wheel at `path` without its members under `prefixes` (RECORD updated).
+def slim_wheel(path: Path, patterns: tuple[str, ...], check: bool = False) -> tuple[int, int]:
+    """Rewrite the wheel at `path` without its members `dropped` by `patterns` (RECORD updated).
     Returns (members dropped, compressed bytes saved); (0, 0) when nothing matches."""
     with zipfile.ZipFile(path) as z:
         infos = z.infolist()
-        gone = set(dropped([i.filename for i in infos], prefixes))
+        gone = set(dropped([i.filename for i in infos], patterns))
         if not gone or check:
             return len(gone), sum(i.compress_size for i in infos if i.filename in gone)
         tmp = path.with_suffix(".slim")
