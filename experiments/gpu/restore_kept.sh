@@ -19,8 +19,9 @@ extra=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb | tail 
 whl=0  # .whl travels as a carried path where git ignores it (otherwise it is among the untracked files)
 if [ -d .whl ] && git check-ignore -q .whl; then whl=$(du -sb .whl | cut -f1); fi
 total=$(( tree + ${extra:-0} + ${whl:-0} ))
-if [ "$whl" -gt 0 ] && ! python3 experiments/gpu/slim_wheels.py --check | grep -q "already slim"; then
-  echo "note: .whl's mujoco-mjx wheel still holds MJX's test data: python3 experiments/gpu/slim_wheels.py drops 6.2 MiB of it"
+if [ "$whl" -gt 0 ] && slim=$(python3 experiments/gpu/slim_wheels.py --check) && grep -q "would drop" <<< "$slim"; then
+  echo "note: not every wheel in .whl is slim yet; python3 experiments/gpu/slim_wheels.py drops what no call imports:"
+  grep "would drop" <<< "$slim" | sed 's/^/  /'
 fi
 limit=$(( 64 * 1048576 ))
 echo "restored $dir from $commit; a call carrying .whl moves $(( total / 1048576 )) of 64 MiB"
