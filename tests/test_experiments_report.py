@@ -187,3 +187,31 @@ def test_paper_table_agrees_with_the_complexity_transcription():
     assert round(swaq.peak_level / dwaq.peak_level - 1, 3) == P.PAPER_SWAQ_OVER_DWAQ_PEAK
     assert P.train_time_ratio("transformer") == pytest.approx(506 / 171)
     assert set(P.PRIORITY) == set(P.SYSTEMS) | set(P.ABLATIONS)
+
+
+def test_kept_runs_outside_the_grid_are_listed_apart_never_aggregated(tmp_path, capsys):
+    results = tmp_path / "results"
+    write_kept(results, "swaq", 0, synthetic_rows(5.0, 0.5, 90.0))
+    fork = R.results_dir_for(results, "g1") / "g1_swaq_fork"  # not a grid name
+    write_config(fork, _config("swaq", 0))
+    K.write_gz_metrics(fork / R.KEPT_METRICS_FILE, K.cut_rows(synthetic_rows(7.0, 0.3, 120.0)))
+    R.append_session(fork, {"event": "fork", "source": "runs/g1_swaq_s0", "iteration": 60,
+                            "changed": {"env.fall_height_over": ["base", "feet"]}})
+    (fork / R.KEPT_MANIFEST).write_text(json.dumps({"checkpoint": ITERATIONS, "finished": True}))
+    others = R.load_other_kept("g1", results)
+    assert [r.name for r in others] == ["g1_swaq_fork"]
+    report = REP.build_report(R.load_runs("g1", tmp_path / "runs", results), "g1", others=others)
+    assert [e["name"] for e in report["runs"]] == ["g1_swaq_s0"]
+    assert report["methods"]["swaq"]["n"] == 1  # the fork's 7.0 is not averaged in
+    assert report["methods"]["swaq"]["outcomes"]["peak_level"]["mean"] == pytest.approx(5.0)
+    (other,) = report["other_runs"]
+    assert other["used"] is False and other["outcomes"]["peak_level"] == pytest.approx(7.0)
+    assert other["forks"] == [{"source": "runs/g1_swaq_s0", "iteration": 60,
+                               "changed": {"env.fall_height_over": ["base", "feet"]}}]
+    md = format_markdown(report)
+    assert "## Kept runs outside the grid (not in the Table)" in md
+    assert "| g1_swaq_fork | finished | 120 |" in md and "| 7.000 |" in md
+    assert "forked from runs/g1_swaq_s0 at 60 (`env.fall_height_over` base → feet)" in md
+    assert main(["report", "--robot", "g1", "--out", str(tmp_path / "out"), "--runs-dir", str(tmp_path / "runs"),
+                 "--results", str(results)]) == 0
+    assert "report of 1 run(s) (1 found) for g1, and 1 kept run(s) outside the grid listed apart" in capsys.readouterr().out

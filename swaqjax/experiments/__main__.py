@@ -107,7 +107,9 @@ def _report(args: argparse.Namespace, log) -> int:
     report, paths = make_report(args.robot, None if args.out is None else Path(args.out), Path(args.runs_dir),
                                 Path(args.results), args.tag, args.include_partial, args.smooth, log=log)
     used = sum(e["used"] for e in report["runs"])
-    log(f"report of {used} run(s) ({len(report['runs'])} found) for {args.robot}:")
+    others = len(report["other_runs"])
+    log(f"report of {used} run(s) ({len(report['runs'])} found) for {args.robot}"
+        + (f", and {others} kept run(s) outside the grid listed apart:" if others else ":"))
     for p in paths:
         log(f"  {p}")
     return 0

@@ -176,10 +176,11 @@ def _together(entry: dict) -> str:
     return f" ({entry['group_size']} seeds in one program)" if entry["group_size"] > 1 else ""
 
 
-def runs_table(report: dict) -> list[str]:
+def runs_table(report: dict, key: str = "runs") -> list[str]:
+    """The table of `report[key]`: the grid's runs, or the kept runs outside it ("other_runs")."""
     lines = ["| run | status | iterations | card | kept in | peak level | v_x error | final return | tracking | "
              "training time | in the Table |", "|" + "---|" * 11]
-    for e in report["runs"]:
+    for e in report.get(key, []):
         o = e["outcomes"]
         status = "finished" if e["finished"] else f"unfinished ({e['done'] or 0}/{e['iterations']})"
         lines.append(f"| {e['name']} | {status} | {e['rows']} | {', '.join(map(_short_device, e['devices']))} | "
@@ -197,6 +198,24 @@ def _commands(report: dict) -> list[str]:
     if commits:
         out.append(f"- commits: {', '.join(f'`{c[:12]}`' for c in commits)}")
     return out
+
+
+def _forks(e: dict) -> str:
+    changes = lambda f: ", ".join(f"`{k}` {v[0]} → {v[1]}" for k, v in f["changed"].items()) or "nothing"  # noqa: E731
+    return "; ".join(f"forked from {f['source']} at {f['iteration']} ({changes(f)})" for f in e["forks"])
+
+
+def other_runs(report: dict) -> list[str]:
+    """The kept runs outside the grid: what they are, and that the Table leaves them out."""
+    others = report.get("other_runs") or []
+    if not others:
+        return []
+    lines = ["## Kept runs outside the grid (not in the Table)", "",
+             "Kept in the results folder under names the grid does not give (one-off experiments, forks "
+             "of a run with a changed setting): their own outcomes, never aggregated with the grid's seeds.", "",
+             *runs_table(report, "other_runs"), ""]
+    lines += [f"- {e['name']} ({P.label(e['method'])}, seed {e['seed']}): {_forks(e)}" for e in others if e["forks"]]
+    return lines + ([""] if any(e["forks"] for e in others) else [])
 
 
 def format_markdown(report: dict) -> str:
@@ -246,5 +265,6 @@ def format_markdown(report: dict) -> str:
               "\"reversed\": the sign of A − B, significant at p < 0.05 unless it says otherwise.", "",
               "## Orderings of the Table's columns", "", *orderings(report), "",
               "## Runs", "", *runs_table(report), "",
+              *other_runs(report),
               "Made with:", "", *_commands(report), ""]
     return "\n".join(lines)

@@ -18,7 +18,8 @@ order differs from the paper's.
 
 report.json (schema "swaqjax.experiments.report/1"): robot, generated, include_partial, sources,
 paper {source, card, table}, runs [{name, method, seed, source, path, done, iterations,
-finished, devices, commits, outcomes, used}], methods {method: {label, n, seeds, runs, devices,
+finished, devices, commits, outcomes, used}], other_runs [the same, plus forks [{source, iteration,
+changed}]: kept runs the grid does not name, listed, never aggregated], methods {method: {label, n, seeds, runs, devices,
 iterations, outcomes {key: interval}, train_time_s, complexity, paper}}, claims [...],
 orderings {outcome: {paper, ours, differs}}, protocol {name, differences}, figures {...}.
 """
@@ -168,9 +169,18 @@ def _protocol(records: Sequence[R.RunRecord]) -> dict:
     return {"name": protocol(C.from_dict(C.TrainConfig, first.config)), "differences": diffs}
 
 
+def _other_entry(rec: R.RunRecord) -> dict:
+    """A kept run outside the grid: its entry as a run's, never used, with its forks (the
+    sessions that started it from another run's checkpoint, and what they changed)."""
+    forks = [{"source": s.get("source"), "iteration": s.get("iteration"), "changed": s.get("changed", {})}
+             for s in rec.sessions if s.get("event") == "fork"]
+    return {**_run_entry(rec, used=False), "forks": forks}
+
+
 def build_report(records: Sequence[R.RunRecord], robot: str, tag: str = "", include_partial: bool = False,
-                 sources: dict | None = None) -> dict:
-    """The report dict of the module docstring from `records` (`runs.load_runs`)."""
+                 sources: dict | None = None, others: Sequence[R.RunRecord] = ()) -> dict:
+    """The report dict of the module docstring from `records` (`runs.load_runs`); `others`
+    (`runs.load_other_kept`) are listed apart as "other_runs", not aggregated."""
     records = [r for r in records if r.rows]
     entries = [_run_entry(r, used=r.finished or include_partial) for r in records]
     present = sorted({e["method"] for e in entries if e["used"]},
@@ -186,6 +196,7 @@ def build_report(records: Sequence[R.RunRecord], robot: str, tag: str = "", incl
         "paper": {"source": P.PAPER_SOURCE, "card": P.PAPER_CARD, "iterations": P.PAPER_ITERATIONS,
                   "table": {m: row._asdict() for m, row in P.PAPER_TABLE.items()}},
         "runs": entries,
+        "other_runs": [_other_entry(r) for r in others if r.rows],
         "methods": methods,
         "claims": _claims(entries),
         "orderings": _orderings(methods, entries),
@@ -231,6 +242,6 @@ def make_report(robot: str, out_dir: Path | None = None, runs_dir: Path = R.RUNS
     docs/results/<robot>/): (report, paths written)."""
     records = R.load_runs(robot, runs_dir, results_root, tag, log=log)
     sources = {"runs_dir": str(runs_dir), "results": str(R.results_dir_for(results_root, robot))}
-    report = build_report(records, robot, tag, include_partial, sources)
+    report = build_report(records, robot, tag, include_partial, sources, R.load_other_kept(robot, results_root, tag))
     paths = write_report(report, records, default_out(robot) if out_dir is None else out_dir, smooth)
     return report, paths

@@ -204,6 +204,14 @@ def _candidates(parent: Path, marker: str) -> Iterable[Path]:
     return sorted(p for p in Path(parent).iterdir() if p.is_dir() and (p / marker).is_file())
 
 
+def load_other_kept(robot: str, results_root: Path = RESULTS_DIR, tag: str = "") -> list[RunRecord]:
+    """The kept runs of `robot` under `results_root/<robot>` that the grid does not name (one-off
+    experiments and forks, e.g. a run forked from another with a changed setting): listed by the
+    report beside the grid, never aggregated. Sorted by name."""
+    out = [read_kept_dir(p) for p in _candidates(results_dir_for(results_root, robot), KEPT_MANIFEST)]
+    return sorted((r for r in out if r.robot == robot and not _grid_named(r, tag)), key=lambda r: r.name)
+
+
 def load_runs(robot: str, runs_dir: Path = RUNS_DIR, results_root: Path = RESULTS_DIR, tag: str = "",
               log: Any = None) -> list[RunRecord]:
     """Every run of `robot` named by the grid (`run_name(..., tag)`) under `runs_dir` and
