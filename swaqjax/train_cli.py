@@ -5,8 +5,9 @@ resumed one: its saved config plus them; a fork: its source run's), `run_dir_for
 a path), `fork_source` and `start_fork` (`--init-from SRC[@ITER]`: the new run written as SRC
 stood at checkpoint ITER, which a resume then continues), and `main`: the refusals that need no
 training (--preset with --resume, --seed with --seeds, a finished run, a fork's refused
-settings), then `train` or `train_seeds`, and the end-of-run summary of each run dir
-(`console.summary`).
+settings), then `train` or `train_seeds` between a "start" and an "end" line in each run's
+sessions.jsonl (`session_start`, `session_end`: the card, commit and command of every call, as the
+grid records its own), and the end-of-run summary of each run dir (`console.summary`).
 Errors print `error: ...` and return 2; Ctrl-C returns 130 after the checkpoint.
 """
 
@@ -18,6 +19,7 @@ import shlex
 import shutil
 import sys
 import time
+import uuid
 from functools import partial
 from pathlib import Path
 from typing import Any, Sequence
@@ -162,6 +164,30 @@ def start_fork(src: Path, iteration: int, dest: Path, cfg: C.TrainConfig, change
     log(f"forked {dest} from {src} at iteration {iteration}: {what} (recorded in {dest / R.SESSIONS_FILE})")
 
 
+def session_start(dirs: Sequence[Path], command: str, fork_at: int | None = None) -> tuple[str, float]:
+    """Append the "start" line of this training call to each run's sessions.jsonl (the card, the
+    commit, the command, where it starts: the latest checkpoint, the fork's iteration, or 0), as
+    the grid does for its calls; (the session id, the monotonic start time) for `session_end`."""
+    session, info, commit = uuid.uuid4().hex[:12], R.device_info(), R.git_commit()
+    for d in dirs:
+        done = R.checkpoint_iterations(d)
+        start = done[-1] if done else (fork_at or 0)
+        R.append_session(d, {"event": "start", "session": session, "from_iteration": start, **info,
+                             "commit": commit, "command": command, "group": [Path(x).name for x in dirs]})
+    return session, time.monotonic()
+
+
+def session_end(dirs: Sequence[Path], session: str, t0: float, iterations: int, status: str) -> None:
+    """Append the "end" line: the latest checkpoint, the wall time, and how it ended ("finished"
+    when the run reached `iterations`, else `status`: stopped, interrupted, diverged, failed)."""
+    for d in dirs:
+        done = R.checkpoint_iterations(d)
+        to = done[-1] if done else 0
+        R.append_session(d, {"event": "end", "session": session, "to_iteration": to,
+                             "wall_s": round(time.monotonic() - t0, 3),
+                             "status": "finished" if to >= iterations else status})
+
+
 def maybe_initialize_distributed() -> None:
     """Join a multi-host job when the standard JAX variables name a coordinator."""
     if os.environ.get("JAX_COORDINATOR_ADDRESS"):
@@ -219,13 +245,26 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return 0
         configure_warp()  # Warp's kernel cache under runs/ (before the first Warp model is built)
         log(f"run director{'ies' if seeds else 'y'}: {', '.join(map(str, dirs))}")
+        command = "python -m swaqjax.train " + shlex.join(argv)
         if args.init_from is not None:
-            start_fork(src, start, run_dir, cfg, changed, "python -m swaqjax.train " + shlex.join(argv), log)
+            start_fork(src, start, run_dir, cfg, changed, command, log)
         limit = None if args.time_limit_min is None else 60.0 * args.time_limit_min
-        if seeds:
-            ts = train_seeds(cfg, seeds, dirs, resume=args.resume, log=log, time_limit_s=limit)
-        else:
-            ts = train(cfg, run_dir, resume=args.resume or args.init_from is not None, log=log, time_limit_s=limit)
+        session = session_start(dirs, command, start if args.init_from is not None else None)
+        status = "failed"
+        try:
+            if seeds:
+                ts = train_seeds(cfg, seeds, dirs, resume=args.resume, log=log, time_limit_s=limit)
+            else:
+                ts = train(cfg, run_dir, resume=args.resume or args.init_from is not None, log=log, time_limit_s=limit)
+            status = "stopped"
+        except (TrainingInterrupted, KeyboardInterrupt):
+            status = "interrupted"
+            raise
+        except TrainingDiverged:
+            status = "diverged"
+            raise
+        finally:
+            session_end(dirs, *session, cfg.iterations, status)
     except TrainingInterrupted as stop:
         for d in stop.run_dirs:
             _summary(d, cfg, stop.iteration, "interrupted", log)

@@ -819,16 +819,23 @@ def test_a_fork_trains_on_from_its_iteration_and_resumes(run_a, tmp_path, capsys
     rollout_keys = [k for k in rows[2] if k.startswith(("episode/", "reward/", "terrain/", "value/"))]
     assert {k: rows[2][k] for k in rollout_keys} == {k: run_a.rows[2][k] for k in rollout_keys}
     assert rows[2]["ppo/learning_rate"] == np.float32(2e-3) and _untimed(rows[3]) != _untimed(run_a.rows[3])
-    [record] = R.read_sessions(fork / R.SESSIONS_FILE)
+    record, start, end = R.read_sessions(fork / R.SESSIONS_FILE)
     assert {k: record[k] for k in ("event", "source", "iteration", "changed")} == {
         "event": "fork", "source": str(run_a.dir), "iteration": 2, "changed": {"ppo.learning_rate": [1e-3, 2e-3]}}
     assert record["command"].startswith("python -m swaqjax.train --run ")
+    # every train call is a session, as the grid's are: where it started and ended, on which card
+    assert (start["event"], start["from_iteration"], start["command"], start["device"]) == (
+        "start", 2, record["command"], jax.devices()[0].device_kind)
+    assert (end["event"], end["session"], end["to_iteration"], end["status"]) == ("end", start["session"], 4, "finished")
     assert T.main(argv) == 2  # the same command again: it is started
     assert f"{fork} is a fork of {run_a.dir} at iteration 2 already started: continue it with --resume --run {fork}" \
         in capsys.readouterr().err
     assert T.main(["--resume", "--run", str(fork), "--iterations", "6"]) == 0
     assert [r["iteration"] for r in read_metrics(fork / "metrics.jsonl")] == list(range(6))
     assert R.checkpoint_iterations(fork) == [2, 4, 6]
+    spans = R.session_spans(R.read_sessions(fork / R.SESSIONS_FILE))
+    assert [(s["from_iteration"], s["to_iteration"], s["status"]) for s in spans] == [(2, 4, "finished"), (4, 6, "finished")]
+    assert R.read_run_dir(fork).devices == [jax.devices()[0].device_kind]  # the report's card column
 
 
 def test_a_fork_may_change_every_ppo_setting_but_num_steps():

@@ -26,8 +26,6 @@ the grid's ETA from measured rates (`estimate`).
 from __future__ import annotations
 
 import dataclasses
-import platform
-import subprocess
 import time
 import uuid
 from pathlib import Path
@@ -303,24 +301,6 @@ def eta_text(runs: Sequence[PlannedRun], rates: dict[str, Rate], seeds_in_one_pr
 # ----------------------------------------------------------------------------------- the grid
 
 
-def device_info() -> dict:
-    """The card this process trains on: {"device", "backend", "devices", "host"}."""
-    import jax
-
-    devs = jax.devices()
-    return {"device": devs[0].device_kind, "backend": jax.default_backend(), "devices": len(devs),
-            "host": platform.node()}
-
-
-def git_commit() -> str | None:
-    """HEAD of the working tree ("+dirty" if it has changes); None outside git."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, timeout=10, check=True)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 class GridResult(NamedTuple):
@@ -401,7 +381,7 @@ def run_grid(plan: Sequence[PlannedRun], time_limit_s: float | None = None, log:
     from swaqjax.train import TrainingDiverged
 
     t_start = time.monotonic()
-    info, commit = device_info(), git_commit()
+    info, commit = R.device_info(), R.git_commit()
     plan = [r.refreshed() for r in plan]
     rates = measure_rates(plan, info["device"])
     log(f"grid: {len(plan)} runs on {info['devices']} x {info['device']}: {summary_text(plan)}; {eta_text(plan, rates, seeds_in_one_program)}")

@@ -9,11 +9,13 @@ Two places hold runs:
                                                   policy.json), metrics.jsonl.gz, sessions.jsonl,
                                                   eval.json (if there was one), kept.json
 
-`sessions.jsonl` (written by the grid around every training call): a "start" line {"event":
-"start", "session", "time", "from_iteration", "device", "backend", "devices", "host", "commit",
-"command", "group"} and an "end" line {"event": "end", "session", "time", "to_iteration",
-"wall_s", "status"} per session; a session killed from outside leaves only its start line. The
-card a run trained on is read from here (a run trained outside the grid has none: "unknown").
+`sessions.jsonl` (written around every training call, by the grid and by `python -m
+swaqjax.train`): a "start" line {"event": "start", "session", "time", "from_iteration", "device",
+"backend", "devices", "host", "commit", "command", "group"} and an "end" line {"event": "end",
+"session", "time", "to_iteration", "wall_s", "status"} per session; a session killed from
+outside leaves only its start line; a fork's first line is {"event": "fork", "source",
+"iteration", "changed", "command"}. The card a run trained on is read from here (a run trained
+before train recorded sessions has none: "unknown").
 
 `load_runs` reads both places; for a run in both, the kept copy wins if it is finished or has
 trained at least as far, else the run directory (which has trained further since it was kept).
@@ -22,6 +24,8 @@ trained at least as far, else the run directory (which has trained further since
 from __future__ import annotations
 
 import json
+import platform
+import subprocess
 import time
 from pathlib import Path
 from typing import Any, Iterable, NamedTuple, Sequence
@@ -73,6 +77,26 @@ def read_sessions(path: Path) -> list[dict]:
         if isinstance(row, dict):
             out.append(row)
     return out
+
+
+def device_info() -> dict:
+    """The card this process trains on: {"device", "backend", "devices", "host"}."""
+    import jax
+
+    devs = jax.devices()
+    return {"device": devs[0].device_kind, "backend": jax.default_backend(), "devices": len(devs),
+            "host": platform.node()}
+
+
+def git_commit() -> str | None:
+    """HEAD of the working tree ("+dirty" if it has changes); None outside git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, timeout=10, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def append_session(run_dir: Path, row: dict) -> None:
