@@ -43,7 +43,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import warp_contacts as WC  # noqa: E402
 import warp_parity as W  # noqa: E402
 
-from swaqjax.env import randomize as dr  # noqa: E402
 
 
 def trace(args: argparse.Namespace, impl: str) -> dict[str, np.ndarray]:
@@ -97,12 +96,8 @@ def substeps(args: argparse.Namespace) -> list[dict]:
     k, e = args.substeps, args.env
     mid, _ = W.stepper(env, lambda *_: {})(state, actions[:k])
 
-    def begin(s, a):  # what env.step does before its physics
-        action, data, info = env.pre_physics(s, a)
-        return data, info, dr.apply_domain(env.em.mjx_model, info.domain), env.pd_targets(action)
-
-    data, info, model, targets = jax.jit(jax.vmap(begin))(mid, actions[k])
-    sub = jax.jit(jax.vmap(lambda m, d, t, i: env.pd_substep(m, d, t, i.domain)[0]))
+    begin, sub = WC.substep_fns(env)
+    data, info, model, targets = begin(mid, actions[k])
     m = env.em.mj_model
     native = mujoco.MjData(m)
     name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))  # noqa: E731
