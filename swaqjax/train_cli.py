@@ -164,16 +164,18 @@ def start_fork(src: Path, iteration: int, dest: Path, cfg: C.TrainConfig, change
     log(f"forked {dest} from {src} at iteration {iteration}: {what} (recorded in {dest / R.SESSIONS_FILE})")
 
 
-def session_start(dirs: Sequence[Path], command: str, fork_at: int | None = None) -> tuple[str, float]:
+def _latest(run_dir: Path) -> int:
+    done = R.checkpoint_iterations(run_dir)
+    return done[-1] if done else 0
+
+
+def session_start(dirs: Sequence[Path], command: str) -> tuple[str, float]:
     """Append the "start" line of this training call to each run's sessions.jsonl (the card, the
-    commit, the command, where it starts: the latest checkpoint, the fork's iteration, or 0), as
-    the grid does for its calls; (the session id, the monotonic start time) for `session_end`."""
+    commit, the command, the latest checkpoint it starts from; a fork's is its iteration), as the
+    grid does for its calls; (the session id, the monotonic start time) for `session_end`."""
     session, info, commit = uuid.uuid4().hex[:12], R.device_info(), R.git_commit()
     for d in dirs:
-        done = R.checkpoint_iterations(d)
-        start = done[-1] if done else (fork_at or 0)
-        R.append_session(d, {"event": "start", "session": session, "from_iteration": start, **info,
-                             "commit": commit, "command": command, "group": [Path(x).name for x in dirs]})
+        R.record_session_start(d, session, _latest(d), info, commit, command, [Path(x).name for x in dirs])
     return session, time.monotonic()
 
 
@@ -181,11 +183,8 @@ def session_end(dirs: Sequence[Path], session: str, t0: float, iterations: int, 
     """Append the "end" line: the latest checkpoint, the wall time, and how it ended ("finished"
     when the run reached `iterations`, else `status`: stopped, interrupted, diverged, failed)."""
     for d in dirs:
-        done = R.checkpoint_iterations(d)
-        to = done[-1] if done else 0
-        R.append_session(d, {"event": "end", "session": session, "to_iteration": to,
-                             "wall_s": round(time.monotonic() - t0, 3),
-                             "status": "finished" if to >= iterations else status})
+        to = _latest(d)
+        R.record_session_end(d, session, to, time.monotonic() - t0, "finished" if to >= iterations else status)
 
 
 def maybe_initialize_distributed() -> None:
@@ -249,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.init_from is not None:
             start_fork(src, start, run_dir, cfg, changed, command, log)
         limit = None if args.time_limit_min is None else 60.0 * args.time_limit_min
-        session = session_start(dirs, command, start if args.init_from is not None else None)
+        session = session_start(dirs, command)
         status = "failed"
         try:
             if seeds:

@@ -325,16 +325,14 @@ def summary_text(plan: Sequence[PlannedRun]) -> str:
 
 def _sessions_start(group: Sequence[PlannedRun], session: str, info: dict, commit: str | None, command: str) -> None:
     for run in group:
-        R.append_session(run.run_dir, {"event": "start", "session": session, "from_iteration": run.done or 0,
-                                       **info, "commit": commit, "command": command, "group": [r.name for r in group]})
+        R.record_session_start(run.run_dir, session, run.done or 0, info, commit, command, [r.name for r in group])
 
 
 def _sessions_end(group: Sequence[PlannedRun], session: str, wall_s: float, status: str) -> list[PlannedRun]:
     after = [r.refreshed() for r in group]
     for run in after:
-        state = "finished" if run.state == "finished" else status
-        R.append_session(run.run_dir, {"event": "end", "session": session, "to_iteration": run.done or 0,
-                                       "wall_s": round(wall_s, 3), "status": state})
+        R.record_session_end(run.run_dir, session, run.done or 0, wall_s,
+                             "finished" if run.state == "finished" else status)
     return after
 
 

@@ -107,6 +107,20 @@ def append_session(run_dir: Path, row: dict) -> None:
         f.write(json.dumps({"time": time.strftime("%Y-%m-%dT%H:%M:%S"), **row}, sort_keys=True) + "\n")
 
 
+def record_session_start(run_dir: Path, session: str, from_iteration: int, info: dict, commit: str | None,
+                         command: str, group: Sequence[str]) -> None:
+    """The "start" line of a training call (module docstring): `info` is `device_info()`, `group`
+    the names of the runs trained together in it."""
+    append_session(run_dir, {"event": "start", "session": session, "from_iteration": from_iteration, **info,
+                             "commit": commit, "command": command, "group": list(group)})
+
+
+def record_session_end(run_dir: Path, session: str, to_iteration: int, wall_s: float, status: str) -> None:
+    """The "end" line of a training call: where it stopped, its wall time [s] and how it ended."""
+    append_session(run_dir, {"event": "end", "session": session, "to_iteration": to_iteration,
+                             "wall_s": round(wall_s, 3), "status": status})
+
+
 def session_devices(sessions: Sequence[dict]) -> list[str]:
     """The distinct devices a run's sessions ran on, in order of first use."""
     out: list[str] = []
