@@ -8,7 +8,8 @@ JSON-ready dicts and `MetricsWriter` appends them, one JSON object per line, to
     {"iteration": 120, "episode/return": 12.5, "terrain/mean_level": 3.2, ...}
 
 Iterations are numbered from 0 and a row is written after its iteration completes. Non-finite
-values (NaN, +-inf) are written as JSON `null` (strict JSON has no NaN) and read back as `None`.
+values (NaN, +-inf) are written as JSON `null` (strict JSON has no NaN) and read back as `None`;
+a float32 value as the shortest decimal that reads back as the same float32 (`shortest_float`).
 
 Metric keys (what the trainer emits; plots use them):
 
@@ -76,8 +77,22 @@ def _flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def shortest_float(x: float) -> float:
+    """`x`, or, where `x` is exactly a float32 (every metric computed on the device is), the
+    shortest decimal that reads back as that same float32.
+
+    A float32 printed as a double carries ~9 digits of noise: 0.009379204362630844 is the float32
+    0.009379204, and is written so (about 45 % less gzipped; lossless for the float32 it was). A
+    value that is not a float32 (host timings, float64 arithmetic) is returned unchanged.
+    """
+    f = np.float32(x)
+    if not math.isfinite(x) or float(f) != x:
+        return x
+    return float(str(f))  # numpy prints a float32 as the shortest decimal that round-trips
+
+
 def _json_scalar(x: Any) -> float | int | bool | None:
-    """A Python scalar for JSON: ints/bools kept, floats as float, non-finite -> None."""
+    """A Python scalar for JSON: ints/bools kept, floats as float (`shortest_float`), non-finite -> None."""
     if x is None:
         return None
     if isinstance(x, (bool, np.bool_)):
@@ -85,7 +100,7 @@ def _json_scalar(x: Any) -> float | int | bool | None:
     if isinstance(x, (int, np.integer)):
         return int(x)
     x = float(x)
-    return x if math.isfinite(x) else None
+    return shortest_float(x) if math.isfinite(x) else None
 
 
 def chunk_to_rows(metrics: Mapping[str, Any], first_iteration: int) -> list[dict]:
@@ -118,6 +133,12 @@ def chunk_to_rows(metrics: Mapping[str, Any], first_iteration: int) -> list[dict
         {ITERATION: first + i, **{key: _json_scalar(vals[i]) for key, vals in lists.items()}}
         for i in range(k_len)
     ]
+
+
+def row_json(row: Mapping[str, Any]) -> str:
+    """One metrics row as its JSON line (no newline): scalars as `_json_scalar` writes them, so a
+    row read back from any metrics file and written again comes out the same."""
+    return json.dumps(_clean_row(row), allow_nan=False)
 
 
 def _clean_row(row: Mapping[str, Any]) -> dict:
@@ -175,7 +196,7 @@ def keep_rows_before(path: Path, iteration: int) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w") as f:
         for r in keep:
-            f.write(json.dumps(r, allow_nan=False) + "\n")
+            f.write(row_json(r) + "\n")
     os.replace(tmp, path)
 
 
@@ -206,7 +227,7 @@ class MetricsWriter:
         """Append `rows` (dicts with an "iteration" key; non-finite floats -> null) and flush."""
         if self._file is None:
             raise ValueError(f"MetricsWriter({self.path}) is closed")
-        text = "".join(json.dumps(_clean_row(r), allow_nan=False) + "\n" for r in rows)
+        text = "".join(row_json(r) + "\n" for r in rows)
         self._file.write(text)
         self._file.flush()
 

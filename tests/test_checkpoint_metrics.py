@@ -300,6 +300,25 @@ def test_chunk_to_rows_nan_and_nesting():
         M.chunk_to_rows({"x": jnp.zeros((2, 2))}, 0)
 
 
+def test_float32_metrics_are_written_as_their_shortest_decimal_and_read_back_exactly(tmp_path):
+    rng = np.random.default_rng(0)
+    values = np.concatenate([rng.standard_normal(2000) * 10.0 ** rng.integers(-30, 30, 2000),
+                             [0.1, 1 / 3, 1e-40, 3.4e38, -0.0, 113.0]]).astype(np.float32)
+    rows = M.chunk_to_rows({"x": jnp.asarray(values)}, first_iteration=0)
+    path = tmp_path / "metrics.jsonl"
+    with M.MetricsWriter(path, resume_from=0) as w:
+        w.write(rows)
+    back = np.array([r["x"] for r in M.read_metrics(path)], np.float32)
+    np.testing.assert_array_equal(back, values)  # every float32 comes back bit for bit
+    assert json.dumps(rows[-6]) == '{"iteration": 2000, "x": 0.1}'  # not 0.10000000149011612
+    long = path.stat().st_size
+    assert long < len("".join(json.dumps({"iteration": i, "x": float(v)}) + "\n" for i, v in enumerate(values)))
+    host = 1 / 3  # a float64 value (a host timing) is not a float32: kept to the digit
+    assert M.shortest_float(host) == host and M._json_scalar(np.float64(host)) == host
+    row = M.read_metrics(path)[7]  # a row read back and written again is the same line
+    assert M.row_json(json.loads(M.row_json(row))) == M.row_json(row)
+
+
 def test_metrics_writer_resume_truncation(tmp_path):
     path = tmp_path / "metrics.jsonl"
     rows = [{"iteration": i, "episode/return": float(i), "ppo/kl": math.nan if i == 3 else 0.01} for i in range(8)]

@@ -71,8 +71,8 @@ def cut_rows(rows: Iterable[Mapping[str, Any]], keys: tuple[str, ...] = KEPT_KEY
 
 
 def write_gz_metrics(path: Path, rows: Iterable[Mapping[str, Any]]) -> Path:
-    """Write rows as gzipped JSON lines with a fixed gzip header (no name, mtime 0)."""
-    text = "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows)
+    """Write rows as gzipped JSON lines (`metrics.row_json`) with a fixed gzip header (no name, mtime 0)."""
+    text = "".join(M.row_json(r) + "\n" for r in rows)
     with open(path, "wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=9) as f:
         f.write(text.encode())
     return path
