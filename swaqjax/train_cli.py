@@ -60,9 +60,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                         "params, optimiser, normaliser, PRNG key, envs and curriculum, and its metrics rows before "
                         "ITER, under SRC's config.json plus --set (no --preset, --resume, --seeds). A fork may change "
                         "env.rewards.*, env.commands.*, env.randomization.* (pushes, domain randomisation), the "
-                        "env.noise levels, env.tilt_termination, env.edge_margin, ppo.* but num_steps (a new "
-                        "ppo.learning_rate restarts the adapted one), iterations; it refuses robot, method, seed, "
-                        "network.*, env.num_envs, ppo.num_steps, env.physics.*, env.terrain.* (but spawn_jitter), the "
+                        "env.noise levels, env.tilt_termination, env.fall_height_over, env.edge_margin, the solver's "
+                        "iterations and the feet's contact time constant (env.physics.solver_iterations, "
+                        "ls_iterations, contact_timeconst), ppo.* but num_steps (a new ppo.learning_rate restarts "
+                        "the adapted one), iterations; it refuses robot, method, seed, network.*, env.num_envs, "
+                        "ppo.num_steps, the rest of env.physics.*, env.terrain.* (but spawn_jitter), the "
                         "observation scales (docs/TRAINING.md, 'Forking a run')")
     p.add_argument("--time-limit-min", type=float, help="stop and checkpoint after this many minutes")
     p.add_argument("--set", nargs="*", default=[], metavar="PATH=VALUE",
