@@ -6,8 +6,8 @@
 # RUNS: NAME:SETTINGS entries, SETTINGS comma-separated --set items (empty: the defaults; a tuple
 # value keeps its commas: env.commands.lin_vel_x=0,1,env.commands.lin_vel_y=0,0); a run dir
 # left on the warm machine, or kept resumable in results/ROBOT/NAME, is resumed. COMMON_SET: --set
-# items of every run (space-separated). A run's SETTINGS may name its method and robot-free top-level
-# fields too: RUNS="g1_dwaq_s0:method=dwaq g1_transformer_s0:method=transformer".
+# items of every run (space-separated). A run's SETTINGS may set top-level fields, its method among
+# them: RUNS="g1_dwaq_s0:method=dwaq g1_transformer_s0:method=transformer".
 # NAME=SRC@ITER:SETTINGS forks run SRC at its checkpoint ITER (train --init-from), SRC restored first
 # from results/ROBOT/SRC (experiments keep --resumable) on a fresh machine:
 #   RUNS="g1_cap_f1430=g1_swaq_s0@1430:ppo.max_action_std=1.0 g1_s0:" (g1_s0: a plain run beside it)
