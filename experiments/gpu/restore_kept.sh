@@ -3,9 +3,10 @@
 # still to run"): restore what `python -m swaqjax.experiments restore` reads, kept.json and
 # resume.tar.xz, from the commit that holds it, and say what the call will carry.
 #   bash experiments/gpu/restore_kept.sh b5dae3a results/go1/go1_swaq_x0
-# The files come back untracked: delete the folder again (rm -r DIR) before committing. The tree,
-# .whl and one resume pack fit the 64 MiB a call carries (61 MiB for the G1's at 2820 after the twenty-sixth session,
-# with .whl slimmed by experiments/gpu/slim_wheels.py; the tree grows by its evidence); where they no
+# The files come back untracked (or over a kept folder's own: `git checkout DIR` after the call):
+# delete the folder again (rm -r DIR) before committing. The tree, .whl and one resume pack fit the
+# 64 MiB a call carries (the twenty-seventh session: 58 MiB with the G1's pack at 5080 in the tree,
+# .whl slimmed by experiments/gpu/slim_wheels.py; the tree grows by its evidence); where they no
 # longer do, the script says how to run it without .whl.
 set -euo pipefail
 commit=${1:?usage: restore_kept.sh COMMIT results/ROBOT/NAME}
