@@ -64,6 +64,7 @@ ACTION_STD_PREFIX = "policy/action_std/"  # + a joint name: that joint's action 
 MEAN_BEYOND_CLIP = "policy/mean_beyond_clip"  # the worst joint's share of steps with |mean action| > the clip
 TRANSITIONS_PER_S = "time/transitions_per_s"
 ITERATION_S = "time/iteration_s"
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def _flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -82,11 +83,13 @@ def shortest_float(x: float) -> float:
     shortest decimal that reads back as that same float32.
 
     A float32 printed as a double carries ~9 digits of noise: 0.009379204362630844 is the float32
-    0.009379204, and is written so (about 45 % less gzipped; lossless for the float32 it was). A
-    value that is not a float32 (host timings, float64 arithmetic) is returned unchanged.
+    0.009379204, and is written so (a metrics file 43 % smaller gzipped; lossless for the float32 it
+    was). A value that is not a float32 (host timings, float64 arithmetic) is returned unchanged.
     """
+    if not math.isfinite(x) or abs(x) > FLOAT32_MAX:
+        return x
     f = np.float32(x)
-    if not math.isfinite(x) or float(f) != x:
+    if float(f) != x:
         return x
     return float(str(f))  # numpy prints a float32 as the shortest decimal that round-trips
 

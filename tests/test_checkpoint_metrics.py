@@ -10,6 +10,7 @@ import struct
 import subprocess
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 import flax.struct
@@ -313,8 +314,11 @@ def test_float32_metrics_are_written_as_their_shortest_decimal_and_read_back_exa
     assert json.dumps(rows[-6]) == '{"iteration": 2000, "x": 0.1}'  # not 0.10000000149011612
     long = path.stat().st_size
     assert long < len("".join(json.dumps({"iteration": i, "x": float(v)}) + "\n" for i, v in enumerate(values)))
-    host = 1 / 3  # a float64 value (a host timing) is not a float32: kept to the digit
+    host = 1 / 3  # a float64 value (a host timing) is not a float32: kept to the digit, as one too large for it
     assert M.shortest_float(host) == host and M._json_scalar(np.float64(host)) == host
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow in a float32 cast
+        assert M.shortest_float(1e300) == 1e300
     row = M.read_metrics(path)[7]  # a row read back and written again is the same line
     assert M.row_json(json.loads(M.row_json(row))) == M.row_json(row)
 
