@@ -7,6 +7,7 @@ plain MuJoCo); neither depends on the other, and nothing here needs JAX.
     images = render_frames(model, qpos [F, nq], base_body, distance=1.5)   # [H, W, 3] uint8 each
     info = write_video(images, "out.mp4", fps=50)         # mp4, or PNG frames + a note
     info = render_video(model, qpos, base_body, "out.mp4", fps=50, distance=1.5)   # both, never raises
+    sheet = contact_sheet(images, fps=50, every_s=2.0)    # frames at 0, 2, 4, ... s, three a row
 
 MuJoCo reads MUJOCO_GL when it is first imported, so `choose_gl_backend` must run before that;
 this module imports `mujoco` only inside its functions. On a headless Linux box EGL is the only
@@ -31,6 +32,8 @@ import numpy as np
 
 VIDEO_SIZE = (640, 480)  # width, height [px]
 VIDEO_FPS = 50
+SHEET_COLUMNS = 3  # frames a row of a contact sheet
+SHEET_SCALE = 0.75  # each frame's size on it (640 x 480 -> 480 x 360)
 TERRAIN_RGBA = (0.62, 0.66, 0.72, 1.0)
 
 
@@ -168,11 +171,12 @@ def write_video(images: Sequence[np.ndarray], path: Path | str, fps: float) -> d
     return {"path": str(frames_dir), "writer": "png", "note": note}
 
 
-def write_pngs(images: Sequence[np.ndarray], directory: Path | str) -> list[Path]:
-    """`directory`/frame_00000.png, ... (Pillow, else matplotlib); returns the paths."""
+def write_pngs(images: Sequence[np.ndarray], directory: Path | str, names: Sequence[str] | None = None) -> list[Path]:
+    """`directory`/frame_00000.png, ... (or `names`) (Pillow, else matplotlib); returns the paths."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    paths = [directory / f"frame_{i:05d}.png" for i in range(len(images))]
+    names = names if names is not None else [f"frame_{i:05d}.png" for i in range(len(images))]
+    paths = [directory / n for n in names]
     try:
         from PIL import Image
 
@@ -186,16 +190,42 @@ def write_pngs(images: Sequence[np.ndarray], directory: Path | str) -> list[Path
     return paths
 
 
+def contact_sheet(images: Sequence[np.ndarray], fps: float, every_s: float, columns: int = SHEET_COLUMNS,
+                  scale: float = SHEET_SCALE) -> np.ndarray:
+    """One image of the frames at 0, `every_s`, 2 `every_s`, ... s (of `images` [H, W, 3] uint8
+    taken at `fps`), each scaled by `scale`, `columns` a row from the top left, white where a row
+    is short: [rows * h, columns * w, 3] uint8. ValueError for no images or a step under a frame."""
+    if not images:
+        raise ValueError("a contact sheet needs at least one frame")
+    step = int(round(every_s * fps))
+    if step < 1:
+        raise ValueError(f"a frame every {every_s} s at {fps:g} fps is less than one frame apart")
+    from PIL import Image
+
+    h0, w0 = images[0].shape[:2]
+    w, h = max(int(round(w0 * scale)), 1), max(int(round(h0 * scale)), 1)
+    picks = [Image.fromarray(np.ascontiguousarray(images[i])).resize((w, h), Image.LANCZOS)
+             for i in range(0, len(images), step)]
+    rows = -(-len(picks) // columns)
+    sheet = np.full((rows * h, columns * w, 3), 255, np.uint8)
+    for k, tile in enumerate(picks):
+        r, c = divmod(k, columns)
+        sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = np.asarray(tile.convert("RGB"))
+    return sheet
+
+
 def frame_stride(dt: float, fps: float = VIDEO_FPS) -> int:
     """Every how many states of time step `dt` [s] a frame is taken for `fps` frames per second."""
     return max(int(round(1.0 / fps / dt)), 1)
 
 
-def render_video(model: Any, qpos: np.ndarray, base_body: int, path: Path | str, fps: float, distance: float,
-                 size: tuple[int, int] = VIDEO_SIZE, log: Callable[[str], Any] = lambda s: None) -> dict:
-    """Render `qpos` [F, nq] and write it to `path`; never raises: a failure is returned as
+def render_video(model: Any, qpos: np.ndarray, base_body: int, path: Path | str | None, fps: float, distance: float,
+                 size: tuple[int, int] = VIDEO_SIZE, log: Callable[[str], Any] = lambda s: None,
+                 sheet: Path | str | None = None, sheet_every_s: float = 2.0) -> dict:
+    """Render `qpos` [F, nq] and write it to `path` (None: no video) and, with `sheet`, a PNG
+    contact sheet of a frame every `sheet_every_s` s there; never raises: a failure is returned as
     {"frames", "fps", "error"} with what to do (set MUJOCO_GL), the numbers of the caller's
-    evaluation being unaffected. Success: {"frames", "fps", "path", "writer"[, "note"]}."""
+    evaluation being unaffected. Success: {"frames", "fps"[, "path", "writer", "note"][, "sheet"]}."""
     info: dict[str, Any] = {"fps": float(fps), "frames": int(np.shape(qpos)[0])}
     try:
         images = render_frames(model, qpos, base_body, distance, size, log)
@@ -207,11 +237,18 @@ def render_video(model: Any, qpos: np.ndarray, base_body: int, path: Path | str,
                f"before running; the evaluation numbers are unaffected")
         log(f"warning: {msg}")
         return {**info, "error": msg}
+    target = path
     try:
-        info.update(write_video(images, path, fps))
+        if path is not None:
+            info.update(write_video(images, path, fps))
+            log(f"video: {info.get('path')} ({info['frames']} frames){' -- ' + info['note'] if 'note' in info else ''}")
+        if sheet is not None:
+            target = sheet
+            write_pngs([contact_sheet(images, fps, sheet_every_s)], Path(sheet).parent, [Path(sheet).name])
+            info["sheet"] = str(sheet)
+            log(f"frames: {sheet} (a frame every {sheet_every_s:g} s, {SHEET_COLUMNS} a row)")
     except Exception as e:
-        msg = f"writing {path} failed: {type(e).__name__}: {e}"
+        msg = f"writing {target} failed: {type(e).__name__}: {e}"
         log(f"warning: {msg}")
         return {**info, "error": msg}
-    log(f"video: {info.get('path')} ({info['frames']} frames){' -- ' + info['note'] if 'note' in info else ''}")
     return info

@@ -9,6 +9,7 @@ law runs at the physics rate of the model (its own time step, or --timestep).
     python -m swaqjax.sim2sim --policy policies/go1_swaq --scene stairs --difficulty 0.4 --seconds 20
     python -m swaqjax.sim2sim --policy policies/go1_swaq --model other_go1.xml --actuation servo
     python -m swaqjax.sim2sim --policy policies/go1_swaq --command 0.3 0 0.5 --video go1.mp4
+    python -m swaqjax.sim2sim --policy policies/g1_swaq --scene stairs --difficulty 0.667 --frames g1.png  # 0, 2, ... 10 s
     python -m swaqjax.sim2sim --policy policies/go1_swaq --viewer                  # needs a display
     python -m swaqjax.sim2sim --policy policies/go1_swaq --robustness --out runs/go1_robustness
 
@@ -294,20 +295,24 @@ def saturated_joints(report: dict, above: float = SATURATED_SHARE) -> dict[str, 
 
 def simulate(policy_dir: Path | str, mjcf: Path | str | None = None, cfg: Sim2SimConfig = Sim2SimConfig(),
              trace: Trace | None = None, video: Path | str | None = None,
-             log: Callable[[str], Any] = lambda s: None) -> dict:
+             log: Callable[[str], Any] = lambda s: None, frames: Path | str | None = None,
+             frames_every_s: float = 2.0) -> dict:
     """Run `cfg.episodes` episodes of the policy folder `policy_dir` on `mjcf` (default: the
-    robot's MJCF in assets/); returns the report. `video`: render episode 0 to this mp4."""
+    robot's MJCF in assets/); returns the report. `video`: render episode 0 to this mp4;
+    `frames`: a PNG contact sheet of episode 0, a frame every `frames_every_s` s."""
     sim = Simulation(policy_dir, mjcf, cfg)
-    if video is not None and trace is None:
+    rendered = video is not None or frames is not None
+    if rendered and trace is None:
         trace = Trace()
     report = sim.run(trace)
     report["video"] = None
-    if video is not None:
+    if rendered:
         qpos = np.asarray(trace.qpos)
         stride = render.frame_stride(sim.dt)
         distance = 1.2 + 4.0 * sim.contract["robot_model"]["init_base_height"]
         report["video"] = render.render_video(sim.model, qpos[::stride], sim.binding.base_body, video,
-                                              1.0 / (sim.dt * stride), distance, log=log)
+                                              1.0 / (sim.dt * stride), distance, log=log, sheet=frames,
+                                              sheet_every_s=frames_every_s)
     return report
 
 
@@ -428,6 +433,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="the fall test's base height over the lowest ground under the feet, or over the ground "
                         "under the base (default: what the policy trained with, its policy.json)")
     p.add_argument("--video", help="render episode 0 to this mp4 (PNG frames without a video writer)")
+    p.add_argument("--frames", help="render episode 0 as one PNG: a frame every --frames-every s, "
+                                    f"{render.SHEET_COLUMNS} a row (with or without --video)")
+    p.add_argument("--frames-every", type=float, default=2.0, metavar="S",
+                   help="seconds between the frames of --frames (default 2)")
     p.add_argument("--viewer", action="store_true", help="interactive mujoco.viewer (needs a display)")
     p.add_argument("--json", help="write the report to this JSON file")
     p.add_argument("--robustness", action="store_true",
@@ -458,7 +467,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.viewer:
             view(args.policy, args.model, cfg)
             return 0
-        report = simulate(args.policy, args.model, cfg, video=args.video, log=log)
+        if args.frames_every <= 0:
+            raise ValueError(f"--frames-every {args.frames_every}: must be > 0 s")
+        report = simulate(args.policy, args.model, cfg, video=args.video, log=log, frames=args.frames,
+                          frames_every_s=args.frames_every)
     except (FileNotFoundError, ContractError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -77,3 +77,17 @@ def test_two_tiny_frames():
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["shapes"] == [[48, 64, 3]] * 2 and out["dtype"] == "uint8"
     assert out["std"] > 0 and out["moved"]  # a scene, and it moved
+
+
+def test_contact_sheet_places_a_frame_every_step_three_a_row():
+    images = [np.full((40, 60, 3), i, np.uint8) for i in range(11)]  # frame i is all i
+    sheet = render.contact_sheet(images, fps=5, every_s=0.4)  # frames 0, 2, 4, 6, 8, 10
+    assert sheet.shape == (2 * 30, 3 * 45, 3) and sheet.dtype == np.uint8
+    tiles = [int(sheet[r * 30 + 15, c * 45 + 22, 0]) for r in range(2) for c in range(3)]
+    assert tiles == [0, 2, 4, 6, 8, 10]
+    short = render.contact_sheet(images[:5], fps=5, every_s=0.4, columns=2, scale=1.0)  # frames 0, 2, 4
+    assert short.shape == (80, 120, 3) and short[60, 90].tolist() == [255, 255, 255]  # the empty slot: white
+    with pytest.raises(ValueError, match="less than one frame"):
+        render.contact_sheet(images, fps=5, every_s=0.05)
+    with pytest.raises(ValueError, match="at least one frame"):
+        render.contact_sheet([], fps=5, every_s=1.0)

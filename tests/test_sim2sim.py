@@ -412,6 +412,12 @@ def test_video_of_episode_0(tiny_policy, tmp_path, monkeypatch):
     assert seen["n"] == 26 and report["video"]["frames"] == 26 and report["video"]["fps"] == 50.0  # spawn + 25 steps
     assert seen["nq"] == 19 and seen["model"].body(seen["base"]).name == "trunk"
     assert "path" in report["video"] and "error" not in report["video"]
+    sheet = tmp_path / "go1_frames.png"  # the contact sheet alone: frames at 0, 0.2 and 0.4 s
+    report = simulate(tiny_policy, None, Sim2SimConfig(seconds=0.5), frames=sheet, frames_every_s=0.2)
+    assert report["video"]["sheet"] == str(sheet) and "path" not in report["video"]
+    from PIL import Image
+
+    assert Image.open(sheet).size == (3 * round(6 * render.SHEET_SCALE), round(4 * render.SHEET_SCALE))
 
 
 def test_the_fall_test_measures_over_the_ground_under_the_feet_as_training_does(tiny_policy):
