@@ -46,7 +46,7 @@ def run_dir(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def report(run_dir) -> dict:
-    return E.evaluate(run_dir, video=run_dir / "episode.mp4", **EVAL)
+    return E.evaluate(run_dir, video=run_dir / "episode.mp4", frames_png=run_dir / "episode_frames.png", **EVAL)
 
 
 def test_report_structure(report, run_dir):
@@ -104,6 +104,7 @@ def test_video_rendered_or_clear_error(report):
         assert path.exists()
         if video["writer"] == "png":
             assert len(list(path.glob("frame_*.png"))) == video["frames"]
+        assert Path(video["sheet"]).is_file()  # the same episode as one contact sheet
 
 
 def test_deterministic(report, run_dir):

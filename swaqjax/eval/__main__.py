@@ -58,6 +58,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--video", help="render one episode to this mp4")
     p.add_argument("--video-tile", help="TYPE:LEVEL of the video (default stairs_up at the middle evaluated level)")
+    p.add_argument("--frames", help="that episode as one PNG: a frame every 2 s, three a row (with or without --video)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--out", help="output directory for eval.json / eval_success.png (default: the run dir; "
                                  "runs/<policy folder name>_eval with --policy)")
@@ -80,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.run, checkpoint=args.checkpoint, levels=args.levels, types=args.types,
             episodes_per_tile=args.episodes_per_tile, command=args.command, max_seconds=args.max_seconds,
             randomization=not args.no_randomization,
-            seed=args.seed, video=args.video, video_tile=args.video_tile, plots=not args.no_plots,
+            seed=args.seed, video=args.video, video_tile=args.video_tile, frames_png=args.frames, plots=not args.no_plots,
             out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr), policy=args.policy,
             stochastic=args.stochastic, max_action_std=args.max_action_std)
     except (FileNotFoundError, CheckpointError, ValueError, CapacityOverflow) as err:

@@ -177,6 +177,7 @@ def evaluate(
     seed: int = 0,
     video: Path | str | None = None,
     video_tile: str | None = None,
+    frames_png: Path | str | None = None,
     plots: bool = True,
     out_dir: Path | str | None = None,
     write: bool = True,
@@ -197,7 +198,8 @@ def evaluate(
     `types`: None (every terrain type of the grid), "stairs_up,stairs_down" or a list of names.
     With `write`, writes `eval.json` and (with `plots`) `eval_success.png` into `out_dir`
     (default `run_dir`) and the training curves into `run_dir`. `video`: path of an mp4 of one
-    episode (`video_tile` "TYPE:LEVEL", default stairs_up at the middle evaluated level).
+    episode (`video_tile` "TYPE:LEVEL", default stairs_up at the middle evaluated level);
+    `frames_png`: that episode as one PNG contact sheet (`render.contact_sheet`, a frame every 2 s).
     `overrides`: "env.physics.solver_iterations=2"-style changes to the run's env (physics,
     terrain, randomisation, noise only; see `with_eval_overrides`), e.g. to test a policy under
     other solver settings or friction ranges.
@@ -214,7 +216,8 @@ def evaluate(
     num_levels = src.cfg.env.terrain.num_levels
     level_list = resolve_levels(levels, num_levels)
     type_list = parse_types(types)
-    vtile = parse_video_tile(video_tile, level_list, num_levels) if video is not None else None
+    rendered = video is not None or frames_png is not None
+    vtile = parse_video_tile(video_tile, level_list, num_levels) if rendered else None
 
     prep = _prepare(src.cfg, command, max_seconds, randomization, max_envs(level_list, episodes_per_tile), sample)
     tr, env = prep.tr, prep.env
@@ -244,7 +247,7 @@ def evaluate(
                           len(_training_only(actor_vars)), complexity, deterministic=sample is None),
         results, summary, _training(src), complexity)
     if vtile is not None:
-        report["video"] = render_episode(env, frames, alive, Path(video), vtile, log)
+        report["video"] = render_episode(env, frames, alive, video, vtile, log, sheet=frames_png)
     t_video = time.perf_counter()
 
     if write:

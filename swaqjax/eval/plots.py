@@ -65,10 +65,11 @@ def write_plots(report: dict, run_dir: Path | None, out_dir: Path, log) -> list[
     return paths
 
 
-def render_episode(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, path: Path, tile: tuple[str, int],
-                   log) -> dict:
+def render_episode(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, path: Path | str | None,
+                   tile: tuple[str, int], log, sheet: Path | str | None = None) -> dict:
     """Render the first episode of the video env (`frames` [T+1, nq] its qpos, `alive` [T+1]
-    whether that episode still runs) with `swaqjax.render`; never raises (errors go into the dict)."""
+    whether that episode still runs) with `swaqjax.render` to the mp4 `path` and / or the contact
+    sheet `sheet` (PNG); never raises (errors go into the dict)."""
     last = int(np.flatnonzero(alive)[-1]) if alive.any() else 0
     stride = render.frame_stride(env.dt, VIDEO_FPS)
     qpos = frames[: last + 1 : stride]
@@ -76,7 +77,7 @@ def render_episode(env: LocomotionEnv, frames: np.ndarray, alive: np.ndarray, pa
     model, window = video_scene(env, qpos, VIDEO_MARGIN + distance)
     log(f"rendering {len(qpos)} frames of {tile[0]}:{tile[1]} on {window[0]} x {window[1]} terrain samples")
     info = render.render_video(model, qpos, int(env.em.base_body), path, 1.0 / (env.dt * stride),
-                               distance, VIDEO_SIZE, log)
+                               distance, VIDEO_SIZE, log, sheet=sheet)
     return {"tile": f"{tile[0]}:{tile[1]}", "terrain_samples": list(window), **info}
 
 

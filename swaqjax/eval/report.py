@@ -17,7 +17,7 @@ eval.json (schema "swaqjax.eval/1"):
     training: iterations_trained, last_iteration, peak_mean_level, vx_error_last100,
               final_return, final_return_iteration, peak_return (null: no metrics.jsonl)
     complexity: swaqjax.complexity.network_complexity for the run's robot/method/network
-    plots: [paths], video: null | {path, frames, fps, tile} | {error}, timing: {...}
+    plots: [paths], video: null | {path, frames, fps, tile[, sheet]} | {error}, timing: {...}
 """
 
 from __future__ import annotations
