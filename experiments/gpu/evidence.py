@@ -34,6 +34,7 @@ sys.path.insert(0, str(REPO))
 
 from swaqjax import metrics as M  # noqa: E402
 from swaqjax.experiments import keep as K  # noqa: E402
+from swaqjax.experiments import runs as R  # noqa: E402
 
 PLOTS = ("curves", "losses", "rewards")
 
@@ -75,16 +76,11 @@ def call_spans(sessions: list[dict], n_calls: int) -> list[tuple[int, int]]:
     return spans[-n_calls:] if n_calls else []
 
 
-def read_jsonl(path: Path) -> list[dict]:
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
-
-
-def write_run_evidence(name: str, run_dir: Path, calls: list[Path], bench: Path) -> list[Path]:
-    """Write run `name`'s evidence (module docstring) into `bench`; the files written."""
+def write_run_evidence(name: str, run_dir: Path, rows: list[dict], calls: list[Path], bench: Path) -> list[Path]:
+    """Write run `name`'s evidence (module docstring; `rows` its metrics) into `bench`; the files written."""
     bench.mkdir(parents=True, exist_ok=True)
     out = [bench / f"{name}.config.json"]
     shutil.copyfile(run_dir / "config.json", out[0])
-    rows = M.read_metrics(run_dir / "metrics.jsonl")
     out.append(K.write_gz_metrics(bench / f"{name}.metrics.jsonl.gz", rows))
     sessions = run_dir / "sessions.jsonl"
     if sessions.is_file():
@@ -95,7 +91,7 @@ def write_run_evidence(name: str, run_dir: Path, calls: list[Path], bench: Path)
             out.append(bench / f"{name}_{plot}.png")
             shutil.copyfile(run_dir / f"{plot}.png", out[-1])
     logs = [c / f"{name}.train.log" for c in calls if (c / f"{name}.train.log").is_file()]
-    spans = call_spans(read_jsonl(sessions), len(logs))
+    spans = call_spans(R.read_sessions(sessions), len(logs))
     if len(spans) != len(logs):
         raise ValueError(f"{name}: {len(logs)} call(s) brought a train log back but {run_dir / 'sessions.jsonl'} "
                          f"records {len(spans)} finished session(s): name the --calls of this run only")
@@ -105,11 +101,12 @@ def write_run_evidence(name: str, run_dir: Path, calls: list[Path], bench: Path)
     return out
 
 
-def superseded(name: str, run_dir: Path, bench: Path, root: Path) -> list[Path]:
+def superseded(name: str, run_dir: Path, rows: list[dict], bench: Path, root: Path) -> list[Path]:
     """Committed metrics files of run `name`, or of the run it was forked from, outside `bench`,
-    whose rows are the first rows of the run's metrics now: prefixes docs/bench keeps once."""
-    rows = [json.loads(M.row_json(r)) for r in M.read_metrics(run_dir / "metrics.jsonl")]
-    names = {name} | {Path(s["source"]).name for s in read_jsonl(run_dir / "sessions.jsonl") if s.get("event") == "fork"}
+    whose rows are the first rows of the run's metrics `rows`: prefixes docs/bench keeps once."""
+    rows = [json.loads(M.row_json(r)) for r in rows]  # as the files hold them, whatever their encoding
+    names = {name} | {Path(s["source"]).name for s in R.read_sessions(run_dir / "sessions.jsonl")
+                      if s.get("event") == "fork"}
     found = []
     for n in sorted(names):
         for path in sorted(root.glob(f"*/{n}.metrics.jsonl.gz")):
@@ -148,9 +145,11 @@ def main(argv: list[str] | None = None) -> int:
         args.bench.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(args.runs_dir / "gpu.txt", args.bench / "gpu.txt")
     for name in runs:
-        written = write_run_evidence(name, args.runs_dir / name, args.calls, args.bench)
+        run_dir = args.runs_dir / name
+        rows = M.read_metrics(run_dir / "metrics.jsonl")
+        written = write_run_evidence(name, run_dir, rows, args.calls, args.bench)
         print(f"{name}: wrote {len(written)} files to {args.bench} ({', '.join(w.name for w in written)})")
-        for path in superseded(name, args.runs_dir / name, args.bench, args.bench.parent):
+        for path in superseded(name, run_dir, rows, args.bench, args.bench.parent):
             print(f"  superseded: {path} holds a prefix of its rows (remove it; docs/bench/README.md's table)")
     return 0
 
