@@ -92,6 +92,19 @@ def test_evidence_restores_the_runs_and_writes_one_log_per_call(tmp_path, calls,
     assert "r1.metrics.jsonl.gz holds" not in out
 
 
+def test_evidence_writes_every_run_of_calls_that_trained_different_runs(tmp_path, calls):
+    three = tmp_path / "3"  # a later call that trained another run only
+    three.mkdir()
+    (three / "r2.train.log").write_text("r2's call\n")
+    other = {"r2/config.json": b'{"robot": "go1"}\n', "r2/metrics.jsonl": _jsonl(_rows(2)),
+             "r2/sessions.jsonl": _jsonl(_session("c", 0, 2))}
+    _split(three, "results.tar.gz", _tar(other, gz=True), 1)
+    bench, runs = tmp_path / "bench" / "s99", tmp_path / "runs"
+    assert EV.main(["--calls", *map(str, calls), str(three), "--bench", str(bench), "--runs-dir", str(runs)]) == 0
+    assert len(M.read_metrics(bench / "r1.metrics.jsonl.gz")) == 6 and len(M.read_metrics(bench / "r2.metrics.jsonl.gz")) == 2
+    assert (bench / "r1.train_4-6.log").read_text() == "call two\n" and (bench / "r2.train_0-2.log").is_file()
+
+
 def test_evidence_refuses_logs_that_do_not_match_the_sessions(tmp_path, calls):
     extra = tmp_path / "0"  # a call of another session: three logs against two recorded sessions
     extra.mkdir()

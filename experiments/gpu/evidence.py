@@ -2,10 +2,11 @@
 
     python3 experiments/gpu/evidence.py --calls /work/.device/1 /work/.device/2 --bench docs/bench/h100_2026-12-25_s27
 
-`--calls` are the folders the calls' files came back to, in the order the calls ran. From the
-latest that holds each: `results.tar.gz.partNN` (every run's config, metrics, sessions, plots,
-logs) is unpacked into `--runs-dir` (default runs), each `NAME.ckpt.tar.partNN` (the run's latest
-checkpoint) too, and `jax_cache.tar` (XLA's programs: carry "runs/jax_cache" to the next machine
+`--calls` are the folders the calls' files came back to, in the order the calls ran; they may
+train different runs. Every call's `results.tar.gz.partNN` (its runs' config, metrics, sessions,
+plots, logs) is unpacked into `--runs-dir` (default runs) in that order, so a run's latest call
+wins; from the latest call that holds each, `NAME.ckpt.tar.partNN` (the run's latest checkpoint)
+too, and `jax_cache.tar` (XLA's programs: carry "runs/jax_cache" to the next machine
 of that GPU kind). Then, per run, `--bench` gets what docs/bench/README.md asks of a training run:
 
     NAME.config.json  NAME.metrics.jsonl.gz (every row, `metrics.row_json`, a fixed gzip header)
@@ -127,10 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     missing = [str(c) for c in args.calls if not c.is_dir()]
     if missing:
         p.error(f"no such call folder: {', '.join(missing)}")
-    results = latest_with(args.calls, "results.tar.gz")
-    if results is None:
+    results = [data for c in args.calls if (data := joined_parts(c, "results.tar.gz")) is not None]
+    if not results:
         p.error("no results.tar.gz.partNN in any of --calls: were they pair.sh calls?")
-    members = unpack(results, args.runs_dir, gz=True)
+    members = [m for data in results for m in unpack(data, args.runs_dir, gz=True)]  # in call order: the latest wins
     for name in ckpt_names(args.calls):
         unpack(latest_with(args.calls, f"{name}.ckpt.tar"), args.runs_dir, gz=False)
         latest = max(int(c.name) for c in (args.runs_dir / name / "checkpoints").iterdir() if c.name.isdigit())
