@@ -12,13 +12,14 @@
 #                every ppo.recurrence / unroll / hoist / precision variant, checked against the default's params
 #   cudnn_check  (only when PARTS names it) experiments/cudnn_check.py: cuDNN's segmented LSTM against the scan
 #   seeds_g1, seeds_go1   (only when PARTS names them) python -m swaqjax.bench train --impl jax warp --seeds 1 3:
-#                the aggregate of 3 seeds vmapped in one program against one run, per impl
+#                the aggregate of 3 seeds vmapped in one program against one run, per impl (MJX-JAX only
+#                when warp-lang is not on the machine)
 # What comes back under $OUT (<= 8 files): warp.log (everything printed, copied as it prints) and one
 # JSON per part that ran (bench_all_g1.json, parity_g1.json, ...; a bench cut short keeps its
 # finished phases, `complete` false).
 #
-# Before it, warp-lang must be on the machine, unless PARTS holds only update_* and cudnn_check, which
-# run on MJX-JAX (PARTS="update_g1 update_go1 cudnn_check" bash experiments/gpu/warp.sh, carry [".whl"]):
+# Before it, warp-lang must be on the machine, unless PARTS holds only update_*, cudnn_check and seeds_*,
+# which run on MJX-JAX (PARTS="update_g1 cudnn_check seeds_g1" bash experiments/gpu/warp.sh, carry [".whl"]):
 # either unpacked into /tmp/site by
 # experiments/gpu/warp_parts.sh (two calls: `stash` carrying [".whl", ".wa"], then `install` carrying
 # [".wb"], which may then run this script), or as the wheel joined by ../shared/tools/gpu-warp-chunks
@@ -35,8 +36,8 @@ set -u
 t0=$(date +%s)
 WHL=${WARP_WHEEL:-/tmp/warp_lang-1.18.0-py3-none-manylinux_2_28_x86_64.whl}
 PARTS=${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}
-needs_warp=0  # update_* and cudnn_check run on MJX-JAX alone: without warp-lang they still run
-for p in $PARTS; do case $p in update_*|cudnn_check) ;; *) needs_warp=1 ;; esac; done
+needs_warp=0  # update_*, cudnn_check and seeds_* run on MJX-JAX alone: without warp-lang they still run
+for p in $PARTS; do case $p in update_*|cudnn_check|seeds_*) ;; *) needs_warp=1 ;; esac; done
 if [ -f "$WHL" ]; then have_whl=1
 elif PYTHONPATH=/tmp/site python3 -c "import warp" 2>/dev/null; then have_whl=0  # warp_parts.sh install
 elif [ "$needs_warp" = 0 ]; then have_whl=none
@@ -87,7 +88,8 @@ for p in $PARTS; do
       part "$p" 80 python3 -m swaqjax.bench capacity --robot "$r" --impl warp --num-envs 1024 --steps 200 \
         ${CAPACITY_ARGS:-} --json "$OUT/capacity_$r.json" ;;
     seeds_g1|seeds_go1) r=${p#seeds_}
-      part "$p" 420 python3 -m swaqjax.bench train --robot "$r" --impl jax warp --seeds ${SEEDS:-1 3} $BENCH \
+      impls="jax warp"; [ "$have_whl" = none ] && impls=jax
+      part "$p" 420 python3 -m swaqjax.bench train --robot "$r" --impl $impls --seeds ${SEEDS:-1 3} $BENCH \
         --json "$OUT/bench_seeds_$r.json" ;;
     update_g1|update_go1) r=${p#update_}
       part "$p" 240 python3 -m swaqjax.bench update --robot "$r" --impl jax --reps 3 ${UPDATE_ARGS:-} \
