@@ -215,3 +215,13 @@ def test_kept_runs_outside_the_grid_are_listed_apart_never_aggregated(tmp_path, 
     assert main(["report", "--robot", "g1", "--out", str(tmp_path / "out"), "--runs-dir", str(tmp_path / "runs"),
                  "--results", str(results)]) == 0
     assert "report of 1 run(s) (1 found) for g1, and 1 kept run(s) outside the grid listed apart" in capsys.readouterr().out
+    written = (tmp_path / "out" / "report.md").read_text()
+    assert "Dashed: the kept runs outside the grid (below), each alone, never averaged in." in written
+    # the figures draw it too, dashed and alone: SWAQ's band is the grid seed's, the fork its own curve
+    from swaqjax.experiments.figures import panel_curves
+    grid_rows = [r.rows for r in R.load_runs("g1", tmp_path / "runs", results)]
+    curves = panel_curves({"swaq": grid_rows}, P.SYSTEMS, "terrain/mean_level", 1,
+                          [(o.name, o.method, o.rows) for o in others])
+    assert [(c["label"], c["dashed"]) for c in curves] == [("SWAQ (n=1)", False), ("g1_swaq_fork (outside the grid)", True)]
+    assert curves[0]["band"].mean.max() == pytest.approx(5.0) and curves[1]["band"].mean.max() == pytest.approx(7.0)
+    assert panel_curves({}, P.ABLATIONS, "terrain/mean_level", 1, [(o.name, o.method, o.rows) for o in others]) == []

@@ -33,40 +33,57 @@ def method_band(runs_rows: Sequence[Sequence[dict]], key: str, smooth: int = SMO
     return S.band(curves)
 
 
+def panel_curves(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequence[str], key: str,
+                 smooth: int = SMOOTH, others: Sequence[tuple[str, str, Sequence[dict]]] = ()) -> list[dict]:
+    """What one panel of `key` draws, in order: per method of `methods` with runs in `groups` its
+    band over seeds (`solid`), then each of `others` (name, method, rows: a kept run outside the
+    grid) whose method is in `methods`, alone and smoothed the same way (`dashed`, never averaged
+    in). Each curve: {"label", "method", "dashed", "band"}; curves with no finite value are left out."""
+    curves = []
+    for method in methods:
+        if groups.get(method):
+            b = method_band(groups[method], key, smooth)
+            curves.append({"label": f"{P.label(method)} (n={len(groups[method])})", "method": method,
+                           "dashed": False, "band": b})
+    for name, method, rows in others:
+        if method in methods:
+            curves.append({"label": f"{name} (outside the grid)", "method": method, "dashed": True,
+                           "band": method_band([rows], key, smooth)})
+    return [c for c in curves if np.isfinite(c["band"].mean).any()]
+
+
 def plot_methods(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequence[str], path: Path, title: str,
-                 smooth: int = SMOOTH) -> Path:
+                 smooth: int = SMOOTH, others: Sequence[tuple[str, str, Sequence[dict]]] = ()) -> Path:
     """Write the three panels for `methods` (those in `groups`: method -> the rows of each of its
-    runs) to `path`; a method without runs is left out, a panel no run has gets a note."""
+    runs; `others` dashed, as `panel_curves` says) to `path`; a panel no run has gets a note."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
     fig = Figure(figsize=(4.4 * len(PAPER_PANELS), 3.4), dpi=_DPI, layout="constrained")
     axes = fig.subplots(1, len(PAPER_PANELS), squeeze=False).ravel()
-    shown = [m for m in methods if groups.get(m)]
+    dashed_any = False
     for ax, (key, name, ylabel) in zip(axes, PAPER_PANELS):
         ax.set_title(name, fontsize=10)
-        drawn = False
-        for i, method in enumerate(shown):
-            b = method_band(groups[method], key, smooth)
-            if not np.isfinite(b.mean).any():
-                continue
-            color = f"C{list(methods).index(method)}"
-            n = len(groups[method])
-            ax.plot(b.iterations, b.mean, color=color, linewidth=1.5, label=f"{P.label(method)} (n={n})")
-            if np.isfinite(b.lo).any():
-                ax.fill_between(b.iterations, b.lo, b.hi, color=color, alpha=0.2, linewidth=0)
-            drawn = True
-        if not drawn:
+        curves = panel_curves(groups, methods, key, smooth, others)
+        if not curves:
             ax.text(0.5, 0.5, f"no run has '{key}'", ha="center", va="center", transform=ax.transAxes,
                     fontsize=9, color="0.4")
             ax.set_xticks([])
             ax.set_yticks([])
             continue
+        for c in curves:
+            b, color = c["band"], f"C{list(methods).index(c['method'])}"
+            ax.plot(b.iterations, b.mean, color=color, linewidth=1.0 if c["dashed"] else 1.5,
+                    linestyle="--" if c["dashed"] else "-", label=c["label"])
+            if not c["dashed"] and np.isfinite(b.lo).any():
+                ax.fill_between(b.iterations, b.lo, b.hi, color=color, alpha=0.2, linewidth=0)
+            dashed_any |= c["dashed"]
         ax.set_xlabel("iteration", fontsize=8)
         ax.set_ylabel(ylabel, fontsize=8)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=6)
-    fig.suptitle(f"{title} (mean over seeds, 95 % t band; {smooth}-iteration moving average)", fontsize=10)
+    note = "; dashed: kept runs outside the grid, one run each" if dashed_any else ""
+    fig.suptitle(f"{title} (mean over seeds, 95 % t band; {smooth}-iteration moving average{note})", fontsize=10)
     return save_figure(fig, path, _DPI)

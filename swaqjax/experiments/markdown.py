@@ -258,7 +258,9 @@ def format_markdown(report: dict) -> str:
                   f"![the five systems]({fig['systems']})", "",
                   f"![SWAQ and its ablations]({fig['ablations']})", "",
                   f"Mean over seeds with a 95 % t band (where at least 2 seeds reach an iteration), each run "
-                  f"smoothed over {report.get('smooth', DASH)} iterations first; n in the legend.", ""]
+                  f"smoothed over {report.get('smooth', DASH)} iterations first; n in the legend."
+                  + (" Dashed: the kept runs outside the grid (below), each alone, never averaged in."
+                     if report.get("other_runs") else ""), ""]
     lines += ["## The paper's claims, tested", "", *claims(report), "",
               "A − B is in the outcome's units (for the return and the rewards: higher is better); the CI and p are "
               "Welch's (unequal variances, Welch–Satterthwaite degrees of freedom), two-sided. \"holds\" / "

@@ -206,9 +206,11 @@ def build_report(records: Sequence[R.RunRecord], robot: str, tag: str = "", incl
     }
 
 
-def write_report(report: dict, records: Sequence[R.RunRecord], out_dir: Path, smooth: int | None = None) -> list[Path]:
-    """Write the two figures (from the used runs of `records`), report.json and report.md into
-    `out_dir`; return their paths. Fills the report's "figures" and "smooth"."""
+def write_report(report: dict, records: Sequence[R.RunRecord], out_dir: Path, smooth: int | None = None,
+                 others: Sequence[R.RunRecord] = ()) -> list[Path]:
+    """Write the two figures (from the used runs of `records`; the kept runs outside the grid,
+    `others`, drawn apart and dashed), report.json and report.md into `out_dir`; return their
+    paths. Fills the report's "figures" and "smooth"."""
     from swaqjax.experiments.figures import SMOOTH, plot_methods
     from swaqjax.experiments.markdown import format_markdown
 
@@ -221,10 +223,11 @@ def write_report(report: dict, records: Sequence[R.RunRecord], out_dir: Path, sm
             groups.setdefault(r.method, []).append(r.rows)
     robot = report["robot"].upper()
     report["smooth"] = SMOOTH if smooth is None else int(smooth)
+    apart = [(r.name, r.method, r.rows) for r in others if r.rows]
     paths = [plot_methods(groups, P.SYSTEMS, out_dir / FIGURES["systems"], f"{robot}: the five systems",
-                          report["smooth"]),
+                          report["smooth"], apart),
              plot_methods(groups, P.ABLATION_FIGURE, out_dir / FIGURES["ablations"],
-                          f"{robot}: SWAQ and its ablations", report["smooth"])]
+                          f"{robot}: SWAQ and its ablations", report["smooth"], apart)]
     report["figures"] = dict(FIGURES)
     for name, text in ((REPORT_JSON, json.dumps(report, indent=2, allow_nan=False) + "\n"),
                        (REPORT_MD, format_markdown(report))):
@@ -242,6 +245,7 @@ def make_report(robot: str, out_dir: Path | None = None, runs_dir: Path = R.RUNS
     docs/results/<robot>/): (report, paths written)."""
     records = R.load_runs(robot, runs_dir, results_root, tag, log=log)
     sources = {"runs_dir": str(runs_dir), "results": str(R.results_dir_for(results_root, robot))}
-    report = build_report(records, robot, tag, include_partial, sources, R.load_other_kept(robot, results_root, tag))
-    paths = write_report(report, records, default_out(robot) if out_dir is None else out_dir, smooth)
+    others = R.load_other_kept(robot, results_root, tag)
+    report = build_report(records, robot, tag, include_partial, sources, others)
+    paths = write_report(report, records, default_out(robot) if out_dir is None else out_dir, smooth, others)
     return report, paths
