@@ -208,3 +208,34 @@ def test_yaw_tracking_recovers_a_planted_turn_and_its_oscillation():
     np.testing.assert_array_equal(script.noise_mask(names, ["ankle", "waist"]), [0.0, 1.0, 0.0])
     with pytest.raises(ValueError, match="no joint"):
         script.noise_mask(names, ["elbow"])
+
+
+def test_vx_tracking_recovers_a_planted_undershoot_per_command_bin():
+    """experiments/vx_tracking.py: forward speeds of 0.9 x the command - 0.1 m/s (plus noise about
+    the mean) give that slope and intercept, each bin's walked speed and its ratio to the
+    command, the standing envs' speed apart, and leave a dead env and the first second out."""
+    script = load_script("vx_tracking")
+    rng = np.random.default_rng(0)
+    n, steps, skip = 200, 300, 50
+    c = np.where(rng.uniform(size=n) < 0.2, 0.0, rng.uniform(0.2, 1.0, n))
+    c[:2] = (0.4, 1.0)  # bin edges: 0.4 opens the second bin, 1.0 closes the last
+    target = np.where(c > 0, 0.9 * c - 0.1, 0.02)
+    vx = target[None] + 0.05 * np.sin(np.arange(steps)[:, None] * 0.3 + rng.uniform(0, 6, n)[None])
+    vx[:skip] = 5.0  # the first second (the start) is left out
+    alive = np.ones(n, bool)
+    alive[5], vx[:, 5] = False, -3.0
+    out = script.summarize(c, vx, alive, skip=skip)
+    walking = (c > 0) & alive
+    assert out["envs"] == 199 and out["walking_envs"] == int(walking.sum())
+    assert out["slope"] == pytest.approx(0.9, abs=0.01) and out["intercept"] == pytest.approx(-0.1, abs=0.01)
+    assert out["correlation"] > 0.99
+    assert [(b["from"], b["to"]) for b in out["bins"]] == [(0.2, 0.4), (0.4, 0.6), (0.6, 0.8), (0.8, 1.0)]
+    assert sum(b["envs"] for b in out["bins"]) == out["walking_envs"]
+    for b in out["bins"]:
+        inside = walking & (c >= b["from"]) & ((c < b["to"]) | (b["to"] == 1.0))
+        assert b["command"] == pytest.approx(c[inside].mean())
+        assert b["speed"] == pytest.approx(0.9 * b["command"] - 0.1, abs=0.01)
+        assert b["ratio"] == pytest.approx(b["speed"] / b["command"])
+    assert out["standing"]["envs"] == int(((c == 0) & alive).sum()) and out["standing"]["speed"] == pytest.approx(0.02, abs=0.01)
+    out["actions"] = "mean"
+    assert "mean forward speed = 0.900 x command -0.100 m/s" in script.format_summary(out)

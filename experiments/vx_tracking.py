@@ -1,0 +1,122 @@
+"""Does a policy walk as fast as it is told? The base's forward speed against its v_x command, per env.
+
+    python experiments/vx_tracking.py --policy policies/g1_swaq [--levels 0,1] [--episodes-per-tile 12]
+        [--stochastic [--max-action-std X]] [--seconds 9] [--json out.json]
+
+The policy walks the TRAINING command distribution (v_x drawn from env.commands.lin_vel_x, zero
+below zero_below; the yaw rate steered to a drawn heading, as training does), randomisation and
+pushes on, on every terrain type at the given levels, one command per env (`--seconds` below the
+commands' resample time). Per env: the mean of the base's body-frame forward speed after the
+first second. Reported, over the envs alive to the end: the least-squares slope and intercept of
+that mean on the command (1 and 0: it walks as told), their correlation, and per command bin
+(`BINS`, m/s) the envs, the mean command, the mean speed and its ratio to the command; the
+envs commanded to stand (command 0) give their mean speed. The sim2sim counterpart on flat ground
+is `python -m swaqjax.sim2sim --scene flat --command VX 0 0 --hold-heading`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from swaqjax.env.observations import base_state
+from swaqjax.eval.pipeline import action_sample
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import curriculum_rates as CR  # noqa: E402
+
+BINS = (0.2, 0.4, 0.6, 0.8, 1.0)  # m/s: the edges of the command bins (the last bin includes its upper edge)
+
+
+def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int,
+                   sample: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(command v_x [N] m/s at the start, base body-frame v_x [steps, N] m/s, alive to the end [N]).
+    Actions: the mean (`sample` None), or mean + min(std, sample) * N(0, 1)."""
+    def draw(out, key):
+        if sample is None:
+            return out.mean[0]
+        std = jax.numpy.minimum(jax.numpy.exp(out.log_std), sample)
+        return out.mean[0] + std * jax.random.normal(key, out.mean[0].shape)
+
+    def record(state, nxt, alive):
+        return jax.vmap(base_state)(nxt.data.qpos, nxt.data.qvel).lin_vel[:, 0]
+
+    start, vx, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps, draw, record)
+    return np.asarray(start.command[:, 0]), vx, alive
+
+
+def summarize(command: np.ndarray, vx: np.ndarray, alive: np.ndarray, skip: int,
+              bins: tuple[float, ...] = BINS) -> dict:
+    """The slope, correlation and bins of the module docstring; `vx` [steps, N], the first `skip`
+    steps left out; the fit over the alive envs with a walking command (> 0)."""
+    c, v = command[alive], vx[skip:, alive].mean(0)
+    walking = c > 0
+    out: dict = {"envs": int(alive.sum()), "walking_envs": int(walking.sum())}
+    if walking.sum() >= 2:
+        slope, intercept = np.linalg.lstsq(np.stack([c[walking], np.ones(walking.sum())], 1), v[walking],
+                                           rcond=None)[0]
+        out.update(slope=float(slope), intercept=float(intercept),
+                   correlation=float(np.corrcoef(c[walking], v[walking])[0, 1]))
+    else:
+        out.update(slope=math.nan, intercept=math.nan, correlation=math.nan)
+    out["bins"] = []
+    for k, (lo, hi) in enumerate(zip(bins[:-1], bins[1:])):
+        inside = (c >= lo) & ((c < hi) | ((k == len(bins) - 2) & (c <= hi)))
+        if inside.any():
+            out["bins"].append({"from": lo, "to": hi, "envs": int(inside.sum()), "command": float(c[inside].mean()),
+                                "speed": float(v[inside].mean()), "ratio": float(v[inside].mean() / c[inside].mean())})
+    standing = c == 0
+    out["standing"] = {"envs": int(standing.sum()), "speed": float(v[standing].mean()) if standing.any() else None}
+    return out
+
+
+def format_summary(out: dict) -> str:
+    """The lines the script prints."""
+    lines = [f"{out['actions']} actions, {out['envs']} envs ({out['walking_envs']} walking): mean forward speed = "
+             f"{out['slope']:.3f} x command {out['intercept']:+.3f} m/s (correlation {out['correlation']:.3f})"]
+    lines += [f"  command {b['from']:.1f}-{b['to']:.1f} m/s: {b['envs']:4d} envs, commanded {b['command']:.3f}, "
+              f"walked {b['speed']:.3f} m/s ({b['ratio']:.2f} of it)" for b in out["bins"]]
+    s = out["standing"]
+    if s["envs"]:
+        lines.append(f"  standing (command 0): {s['envs']:4d} envs, {s['speed']:+.3f} m/s")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--policy", type=Path, required=True)
+    p.add_argument("--levels", default="0,1")
+    p.add_argument("--episodes-per-tile", type=int, default=12)
+    p.add_argument("--stochastic", action="store_true")
+    p.add_argument("--max-action-std", type=float, default=0.0)
+    p.add_argument("--seconds", type=float, default=9.0, help="< env.commands.resample_s: one command per env")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path)
+    args = p.parse_args(argv)
+
+    t = CR.policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
+    if args.seconds >= t.cfg.env.commands.resample_s:
+        p.error(f"--seconds {args.seconds:g}: must be below the commands' resample time "
+                f"({t.cfg.env.commands.resample_s:g} s) so that each env keeps one command")
+    env = CR.tiles_env(t, heading=True)
+    sample = action_sample(args.stochastic, args.max_action_std)
+    steps = int(round(args.seconds / env.dt))
+    c, vx, alive = forward_speeds(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols, steps, sample)
+    out = summarize(c, vx, alive, int(round(1.0 / env.dt)))
+    out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
+               actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds)
+    print(format_summary(out))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=1))
+    return 0 if math.isfinite(out["slope"]) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
