@@ -8,10 +8,10 @@
 #   3  sim2sim's robustness table on the four scenes                  OUT/robustness_ROBOT_ITER/
 #   4  sim2sim on 16.7 and 19.4 cm stairs, 8 episodes each            OUT/sim2sim_ROBOT_ITER_stairs_d*.json
 #   5  frames of episode 0 on the 16.7 cm stairs, 0-10 s             OUT/sim2sim_ROBOT_ITER_stairs167_frames.png
-#   6  the yaw-rate tracking of the training commands                 OUT/yaw_tracking_ROBOT_ITER_mean.json
+#   6  the yaw-rate and the v_x tracking of the training commands     OUT/{yaw,vx}_tracking_ROBOT_ITER_mean.json
 #   7  the representation analyses (probes, terrain, rollout, contact) OUT/analysis_ROBOT_ITER/
-# Each step writes its log beside its output (OUT/NAME.log) and prints its summary lines. About 25
-# minutes for the G1 on a 2-core CPU (step 1 ~11, step 2 ~6; with EPISODES=1 STAIRS_EPISODES=1 all
+# Each step writes its log beside its output (OUT/NAME.log) and prints its summary lines. About 27
+# minutes for the G1 on a 2-core CPU (step 1 ~12, step 2 ~7, step 6 ~3; with EPISODES=1 STAIRS_EPISODES=1 all
 # seven took 11 minutes, twenty-seventh session). Knobs: STEPS="1 2 3 4 5 6 7" (a subset,
 # in order), EPISODES=10, STAIRS_EPISODES=40 (e.g. 1 and 2 for a smoke check), PYTHON=.venv/bin/python.
 set -euo pipefail
@@ -35,7 +35,7 @@ step() {
   echo "== step $n: $name ($(date +%H:%M:%S))"
   local t0=$SECONDS
   "$@" > "$out/$name.log" 2>&1 || { echo "error: step $n failed, see $out/$name.log:" >&2; tail -5 "$out/$name.log" >&2; exit 1; }
-  grep -E "^(all|stairs_(up|down) +[5-9] |summary|nominal|mean actions|probes at|terrain:|rollout:|contact:|wrote)" \
+  grep -E "^(all|stairs_(up|down) +[5-9] |summary|nominal|mean actions|  command|probes at|terrain:|rollout:|contact:|wrote)" \
     "$out/$name.log" | grep -v "^wrote .*models" || true
   echo "   ($(( SECONDS - t0 )) s)"
 }
@@ -53,5 +53,7 @@ step 4 "sim2sim_${tag}_stairs_d0.778" stairs --difficulty 0.778 --episodes 8 --j
 step 5 "sim2sim_${tag}_stairs167_frames" stairs --difficulty 0.667 --frames "$out/sim2sim_${tag}_stairs167_frames.png"
 step 6 "yaw_tracking_${tag}_mean" "$py" experiments/yaw_tracking.py --policy "$policy" \
   --json "$out/yaw_tracking_${tag}_mean.json"
+step 6 "vx_tracking_${tag}_mean" "$py" experiments/vx_tracking.py --policy "$policy" \
+  --json "$out/vx_tracking_${tag}_mean.json"
 step 7 "analysis_${tag}" "$py" -m swaqjax.analysis all --run "$run" --checkpoint "$iter" --out "$out/analysis_${tag}"
 echo "done: $out (look at the frames and the eval's success figure before quoting them)"
