@@ -82,6 +82,27 @@ def tiles_env(t: PolicyTiles, heading: bool, pushes: bool = True, **ranges) -> L
     return LocomotionEnv(t.robot, env_cfg, grid=t.grid)
 
 
+def add_tracking_args(p: argparse.ArgumentParser) -> None:
+    """The arguments experiments/yaw_tracking.py and vx_tracking.py share: the policy folder, its
+    tiles, the actions (mean, or --stochastic bounded by --max-action-std), the seconds walked
+    under one command, the seed and the JSON output."""
+    p.add_argument("--policy", type=Path, required=True, help="a policy folder, e.g. policies/g1_swaq")
+    p.add_argument("--levels", default="0,1")
+    p.add_argument("--episodes-per-tile", type=int, default=12)
+    p.add_argument("--stochastic", action="store_true", help="actions drawn as in training, not the mean")
+    p.add_argument("--max-action-std", type=float, default=0.0)
+    p.add_argument("--seconds", type=float, default=9.0, help="< env.commands.resample_s: one command per env")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path)
+
+
+def write_json(path: Path | None, out: dict) -> None:
+    """`out` as indented JSON at `path` (its folder made), if a path is given."""
+    if path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(out, indent=1))
+
+
 def walk(env: LocomotionEnv, actor, method, variables, keys, levels, cols, steps: int, draw, record):
     """The policy rolled out for `steps` control steps from a reset on each env's tile (its LSTM
     state reset where an episode ends). `draw(out, key) -> [N, A]` makes the actions of the

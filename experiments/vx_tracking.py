@@ -17,12 +17,12 @@ is `python -m swaqjax.sim2sim --scene flat --command VX 0 0 --hold-heading`.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from swaqjax.env.observations import base_state
@@ -41,7 +41,7 @@ def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int
     def draw(out, key):
         if sample is None:
             return out.mean[0]
-        std = jax.numpy.minimum(jax.numpy.exp(out.log_std), sample)
+        std = jnp.minimum(jnp.exp(out.log_std), sample)
         return out.mean[0] + std * jax.random.normal(key, out.mean[0].shape)
 
     def record(state, nxt, alive):
@@ -90,14 +90,7 @@ def format_summary(out: dict) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--policy", type=Path, required=True)
-    p.add_argument("--levels", default="0,1")
-    p.add_argument("--episodes-per-tile", type=int, default=12)
-    p.add_argument("--stochastic", action="store_true")
-    p.add_argument("--max-action-std", type=float, default=0.0)
-    p.add_argument("--seconds", type=float, default=9.0, help="< env.commands.resample_s: one command per env")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", type=Path)
+    CR.add_tracking_args(p)
     args = p.parse_args(argv)
 
     t = CR.policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
@@ -112,9 +105,7 @@ def main(argv=None) -> int:
     out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
                actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds)
     print(format_summary(out))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=1))
+    CR.write_json(args.json, out)
     return 0 if math.isfinite(out["slope"]) else 1
 
 

@@ -18,7 +18,6 @@ names) whose actions are drawn without noise, to find which joints' noise swings
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -74,17 +73,10 @@ def summarize(command: np.ndarray, wz: np.ndarray, alive: np.ndarray, skip: int,
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--policy", type=Path, required=True)
-    p.add_argument("--levels", default="0,1")
-    p.add_argument("--episodes-per-tile", type=int, default=12)
-    p.add_argument("--stochastic", action="store_true")
-    p.add_argument("--max-action-std", type=float, default=0.0)
+    CR.add_tracking_args(p)
     p.add_argument("--noise-free", nargs="*", default=[], metavar="JOINT", help="with --stochastic: joints "
                    "(substrings of their names, e.g. waist ankle) drawn without noise")
-    p.add_argument("--seconds", type=float, default=9.0, help="< env.commands.resample_s: one command per env")
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-pushes", action="store_true", help="zero the pushes' kicks and forces")
-    p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
 
     t = CR.policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
@@ -103,9 +95,7 @@ def main(argv=None) -> int:
           f"{out['intercept']:+.3f} rad/s (correlation {out['correlation']:.3f}); oscillation std "
           f"{out['oscillation_std']:.2f} rad/s; tracking kernel {out['kernel']:.3f} on the instantaneous rate, "
           f"{out['kernel_period_mean']:.3f} on its mean over one gait period")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=1))
+    CR.write_json(args.json, out)
     return 0 if math.isfinite(out["slope"]) else 1
 
 
