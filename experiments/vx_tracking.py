@@ -1,7 +1,7 @@
 """Does a policy walk as fast as it is told? The base's forward speed against its v_x command, per env.
 
     python experiments/vx_tracking.py --policy policies/g1_swaq [--levels 0,1] [--episodes-per-tile 12]
-        [--stochastic [--max-action-std X]] [--seconds 9] [--json out.json]
+        [--stochastic [--max-action-std X]] [--seconds 9] [--terms] [--json out.json]
 
 The policy walks the TRAINING command distribution (v_x drawn from env.commands.lin_vel_x, zero
 below zero_below; the yaw rate steered to a drawn heading, as training does), randomisation and
@@ -10,8 +10,10 @@ commands' resample time). Per env: the mean of the base's body-frame forward spe
 first second. Reported, over the envs alive to the end: the least-squares slope and intercept of
 that mean on the command (1 and 0: it walks as told), their correlation, and per command bin
 (`BINS`, m/s) the envs, the mean command, the mean speed and its ratio to the command; the
-envs commanded to stand (command 0) give their mean speed. The sim2sim counterpart on flat ground
-is `python -m swaqjax.sim2sim --scene flat --command VX 0 0 --hold-heading`.
+envs commanded to stand (command 0) give their mean speed. `--terms` adds, per bin, every reward
+term's weighted rate per second of simulated time over the same steps (what the policy is paid
+and charged at that speed: the train metrics' `reward/<term>`). The sim2sim counterpart on flat
+ground is `python -m swaqjax.sim2sim --scene flat --command VX 0 0 --hold-heading`.
 """
 
 from __future__ import annotations
@@ -35,9 +37,10 @@ BINS = (0.2, 0.4, 0.6, 0.8, 1.0)  # m/s: the edges of the command bins (the last
 
 
 def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int,
-                   sample: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(command v_x [N] m/s at the start, base body-frame v_x [steps, N] m/s, alive to the end [N]).
-    Actions: the mean (`sample` None), or mean + min(std, sample) * N(0, 1)."""
+                   sample: float | None) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """(command v_x [N] m/s at the start, {"vx": base body-frame v_x [steps, N] m/s, "reward/<term>":
+    its weighted reward per step [steps, N]}, alive to the end [N]). Actions: the mean (`sample`
+    None), or mean + min(std, sample) * N(0, 1)."""
     def draw(out, key):
         if sample is None:
             return out.mean[0]
@@ -45,10 +48,31 @@ def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int
         return out.mean[0] + std * jax.random.normal(key, out.mean[0].shape)
 
     def record(state, nxt, alive):
-        return jax.vmap(base_state)(nxt.data.qpos, nxt.data.qvel).lin_vel[:, 0]
+        terms = {k: v for k, v in nxt.metrics.items() if k.startswith("reward/")}
+        return {"vx": jax.vmap(base_state)(nxt.data.qpos, nxt.data.qvel).lin_vel[:, 0], **terms}
 
-    start, vx, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps, draw, record)
-    return np.asarray(start.command[:, 0]), vx, alive
+    start, records, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps, draw, record)
+    return np.asarray(start.command[:, 0]), records, alive
+
+
+def _bin_masks(c: np.ndarray, bins: tuple[float, ...]) -> list[tuple[float, float, np.ndarray]]:
+    """(from, to, mask of `c` in [from, to); the last bin includes its upper edge) per bin."""
+    last = len(bins) - 2
+    return [(lo, hi, (c >= lo) & ((c < hi) | ((k == last) & (c <= hi))))
+            for k, (lo, hi) in enumerate(zip(bins[:-1], bins[1:]))]
+
+
+def term_rates(command: np.ndarray, terms: dict[str, np.ndarray], alive: np.ndarray, skip: int, dt: float,
+               bins: tuple[float, ...] = BINS) -> list[dict]:
+    """Per command bin with envs: {"from", "to", "rates": {term: mean weighted reward per second}}
+    over the alive envs' steps after the first `skip` (`terms`: name -> [steps, N] per step)."""
+    c = command[alive]
+    out = []
+    for lo, hi, inside in _bin_masks(c, bins):
+        if inside.any():
+            rates = {k.removeprefix("reward/"): float(v[skip:, alive][:, inside].mean() / dt) for k, v in terms.items()}
+            out.append({"from": lo, "to": hi, "rates": rates})
+    return out
 
 
 def summarize(command: np.ndarray, vx: np.ndarray, alive: np.ndarray, skip: int,
@@ -66,8 +90,7 @@ def summarize(command: np.ndarray, vx: np.ndarray, alive: np.ndarray, skip: int,
     else:
         out.update(slope=math.nan, intercept=math.nan, correlation=math.nan)
     out["bins"] = []
-    for k, (lo, hi) in enumerate(zip(bins[:-1], bins[1:])):
-        inside = (c >= lo) & ((c < hi) | ((k == len(bins) - 2) & (c <= hi)))
+    for lo, hi, inside in _bin_masks(c, bins):
         if inside.any():
             out["bins"].append({"from": lo, "to": hi, "envs": int(inside.sum()), "command": float(c[inside].mean()),
                                 "speed": float(v[inside].mean()), "ratio": float(v[inside].mean() / c[inside].mean())})
@@ -85,12 +108,17 @@ def format_summary(out: dict) -> str:
     s = out["standing"]
     if s["envs"]:
         lines.append(f"  standing (command 0): {s['envs']:4d} envs, {s['speed']:+.3f} m/s")
+    for b in out.get("term_rates", []):
+        terms = sorted(b["rates"].items(), key=lambda kv: -abs(kv[1]))
+        lines.append(f"  reward terms at {b['from']:.1f}-{b['to']:.1f} m/s [/s]: "
+                     + ", ".join(f"{k} {v:+.3f}" for k, v in terms))
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     CR.add_tracking_args(p)
+    p.add_argument("--terms", action="store_true", help="every reward term's rate per command bin too")
     args = p.parse_args(argv)
 
     t = CR.policy_tiles(args.policy, args.levels, args.episodes_per_tile, args.seed)
@@ -100,8 +128,11 @@ def main(argv=None) -> int:
     env = CR.tiles_env(t, heading=True)
     sample = action_sample(args.stochastic, args.max_action_std)
     steps = int(round(args.seconds / env.dt))
-    c, vx, alive = forward_speeds(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols, steps, sample)
-    out = summarize(c, vx, alive, int(round(1.0 / env.dt)))
+    c, records, alive = forward_speeds(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols, steps, sample)
+    skip = int(round(1.0 / env.dt))
+    out = summarize(c, records.pop("vx"), alive, skip)
+    if args.terms:
+        out["term_rates"] = term_rates(c, records, alive, skip, env.dt)
     out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
                actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds)
     print(format_summary(out))

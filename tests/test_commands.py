@@ -237,5 +237,16 @@ def test_vx_tracking_recovers_a_planted_undershoot_per_command_bin():
         assert b["speed"] == pytest.approx(0.9 * b["command"] - 0.1, abs=0.01)
         assert b["ratio"] == pytest.approx(b["speed"] / b["command"])
     assert out["standing"]["envs"] == int(((c == 0) & alive).sum()) and out["standing"]["speed"] == pytest.approx(0.02, abs=0.01)
-    out["actions"] = "mean"
-    assert "mean forward speed = 0.900 x command -0.100 m/s" in script.format_summary(out)
+    terms = {"reward/tracking_lin_vel": np.broadcast_to(0.02 * c[None], (steps, n)).copy(),
+             "reward/torques": np.full((steps, n), -0.001)}
+    terms["reward/torques"][:skip] = -9.0  # the first second: left out
+    rates = script.term_rates(c, terms, alive, skip, dt=0.02)
+    assert [(b["from"], b["to"]) for b in rates] == [(b["from"], b["to"]) for b in out["bins"]]
+    for b, r in zip(out["bins"], rates):
+        assert r["rates"]["tracking_lin_vel"] == pytest.approx(b["command"])  # 0.02 c per 20 ms step: c per s
+        assert r["rates"]["torques"] == pytest.approx(-0.05)
+    out["actions"], out["term_rates"] = "mean", rates
+    text = script.format_summary(out)
+    assert "mean forward speed = 0.900 x command -0.100 m/s" in text
+    first = f"reward terms at 0.2-0.4 m/s [/s]: tracking_lin_vel {rates[0]['rates']['tracking_lin_vel']:+.3f}, torques -0.050"
+    assert first in text  # largest term first
