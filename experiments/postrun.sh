@@ -53,7 +53,7 @@ step 4 "sim2sim_${tag}_stairs_d0.778" stairs --difficulty 0.778 --episodes 8 --j
 step 5 "sim2sim_${tag}_stairs167_frames" stairs --difficulty 0.667 --frames "$out/sim2sim_${tag}_stairs167_frames.png"
 step 6 "yaw_tracking_${tag}_mean" "$py" experiments/yaw_tracking.py --policy "$policy" \
   --json "$out/yaw_tracking_${tag}_mean.json"
-step 6 "vx_tracking_${tag}_mean" "$py" experiments/vx_tracking.py --policy "$policy" \
+step 6 "vx_tracking_${tag}_mean" "$py" experiments/vx_tracking.py --policy "$policy" --terms \
   --json "$out/vx_tracking_${tag}_mean.json"
 step 7 "analysis_${tag}" "$py" -m swaqjax.analysis all --run "$run" --checkpoint "$iter" --out "$out/analysis_${tag}"
 echo "done: $out (look at the frames and the eval's success figure before quoting them)"
