@@ -10,7 +10,8 @@ commands' resample time). Per env: the mean of the base's body-frame forward spe
 first second. Reported, over the envs alive to the end: the least-squares slope and intercept of
 that mean on the command (1 and 0: it walks as told), their correlation, and per command bin
 (`BINS`, m/s) the envs, the mean command, the mean speed and its ratio to the command; the
-envs commanded to stand (command 0) give their mean speed. `--terms` adds, per bin, every reward
+envs with no planar command (v_x = v_y = 0: told to stand) give their mean speed; envs told to
+walk backward are counted, not fitted. `--terms` adds, per bin, every reward
 term's weighted rate per second of simulated time over the same steps (what the policy is paid
 and charged at that speed: the train metrics' `reward/<term>`). The sim2sim counterpart on flat
 ground is `python -m swaqjax.sim2sim --scene flat --command VX 0 0 --hold-heading`.
@@ -38,7 +39,7 @@ BINS = (0.2, 0.4, 0.6, 0.8, 1.0)  # m/s: the edges of the command bins (the last
 
 def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int,
                    sample: float | None) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
-    """(command v_x [N] m/s at the start, {"vx": base body-frame v_x [steps, N] m/s, "reward/<term>":
+    """(command (v_x, v_y) [N, 2] m/s at the start, {"vx": base body-frame v_x [steps, N] m/s, "reward/<term>":
     its weighted reward per step [steps, N]}, alive to the end [N]). Actions: the mean (`sample`
     None), or mean + min(std, sample) * N(0, 1)."""
     def draw(out, key):
@@ -52,7 +53,7 @@ def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int
         return {"vx": jax.vmap(base_state)(nxt.data.qpos, nxt.data.qvel).lin_vel[:, 0], **terms}
 
     start, records, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps, draw, record)
-    return np.asarray(start.command[:, 0]), records, alive
+    return np.asarray(start.command[:, :2]), records, alive
 
 
 def _bin_masks(c: np.ndarray, bins: tuple[float, ...]) -> list[tuple[float, float, np.ndarray]]:
@@ -76,12 +77,15 @@ def term_rates(command: np.ndarray, terms: dict[str, np.ndarray], alive: np.ndar
 
 
 def summarize(command: np.ndarray, vx: np.ndarray, alive: np.ndarray, skip: int,
-              bins: tuple[float, ...] = BINS) -> dict:
-    """The slope, correlation and bins of the module docstring; `vx` [steps, N], the first `skip`
-    steps left out; the fit over the alive envs with a walking command (> 0)."""
+              bins: tuple[float, ...] = BINS, standing: np.ndarray | None = None) -> dict:
+    """The slope, correlation and bins of the module docstring; `command` the v_x commands [N],
+    `vx` [steps, N], the first `skip` steps left out; the fit over the alive envs with a forward
+    command (> 0). `standing` [N]: the envs told to stand (default: v_x command 0; with a v_y
+    command the caller says which); envs told to walk backward are counted, not fitted."""
     c, v = command[alive], vx[skip:, alive].mean(0)
+    still = (command == 0 if standing is None else standing)[alive]
     walking = c > 0
-    out: dict = {"envs": int(alive.sum()), "walking_envs": int(walking.sum())}
+    out: dict = {"envs": int(alive.sum()), "walking_envs": int(walking.sum()), "backward_envs": int((c < 0).sum())}
     if walking.sum() >= 2:
         slope, intercept = np.linalg.lstsq(np.stack([c[walking], np.ones(walking.sum())], 1), v[walking],
                                            rcond=None)[0]
@@ -94,20 +98,20 @@ def summarize(command: np.ndarray, vx: np.ndarray, alive: np.ndarray, skip: int,
         if inside.any():
             out["bins"].append({"from": lo, "to": hi, "envs": int(inside.sum()), "command": float(c[inside].mean()),
                                 "speed": float(v[inside].mean()), "ratio": float(v[inside].mean() / c[inside].mean())})
-    standing = c == 0
-    out["standing"] = {"envs": int(standing.sum()), "speed": float(v[standing].mean()) if standing.any() else None}
+    out["standing"] = {"envs": int(still.sum()), "speed": float(v[still].mean()) if still.any() else None}
     return out
 
 
 def format_summary(out: dict) -> str:
     """The lines the script prints."""
-    lines = [f"{out['actions']} actions, {out['envs']} envs ({out['walking_envs']} walking): mean forward speed = "
+    back = f", {out['backward_envs']} backward, not fitted" if out["backward_envs"] else ""
+    lines = [f"{out['actions']} actions, {out['envs']} envs ({out['walking_envs']} forward{back}): mean forward speed = "
              f"{out['slope']:.3f} x command {out['intercept']:+.3f} m/s (correlation {out['correlation']:.3f})"]
     lines += [f"  command {b['from']:.1f}-{b['to']:.1f} m/s: {b['envs']:4d} envs, commanded {b['command']:.3f}, "
               f"walked {b['speed']:.3f} m/s ({b['ratio']:.2f} of it)" for b in out["bins"]]
     s = out["standing"]
     if s["envs"]:
-        lines.append(f"  standing (command 0): {s['envs']:4d} envs, {s['speed']:+.3f} m/s")
+        lines.append(f"  standing (command 0): {s['envs']:4d} envs, v_x {s['speed']:+.3f} m/s")
     for b in out.get("term_rates", []):
         terms = sorted(b["rates"].items(), key=lambda kv: -abs(kv[1]))
         lines.append(f"  reward terms at {b['from']:.1f}-{b['to']:.1f} m/s [/s]: "
@@ -130,9 +134,9 @@ def main(argv=None) -> int:
     steps = int(round(args.seconds / env.dt))
     c, records, alive = forward_speeds(env, t.actor, t.method, t.variables, t.keys, t.levels, t.cols, steps, sample)
     skip = int(round(1.0 / env.dt))
-    out = summarize(c, records.pop("vx"), alive, skip)
+    out = summarize(c[:, 0], records.pop("vx"), alive, skip, standing=(c == 0).all(1))
     if args.terms:
-        out["term_rates"] = term_rates(c, records, alive, skip, env.dt)
+        out["term_rates"] = term_rates(c[:, 0], records, alive, skip, env.dt)
     out.update(policy=str(args.policy), levels=args.levels, episodes_per_tile=args.episodes_per_tile,
                actions="mean" if sample is None else f"sampled (std bound {sample:g})", seconds=args.seconds)
     print(format_summary(out))

@@ -219,6 +219,7 @@ def test_vx_tracking_recovers_a_planted_undershoot_per_command_bin():
     n, steps, skip = 200, 300, 50
     c = np.where(rng.uniform(size=n) < 0.2, 0.0, rng.uniform(0.2, 1.0, n))
     c[:2] = (0.4, 1.0)  # bin edges: 0.4 opens the second bin, 1.0 closes the last
+    c[2] = -0.5  # backward: counted, not fitted
     target = np.where(c > 0, 0.9 * c - 0.1, 0.02)
     vx = target[None] + 0.05 * np.sin(np.arange(steps)[:, None] * 0.3 + rng.uniform(0, 6, n)[None])
     vx[:skip] = 5.0  # the first second (the start) is left out
@@ -226,7 +227,7 @@ def test_vx_tracking_recovers_a_planted_undershoot_per_command_bin():
     alive[5], vx[:, 5] = False, -3.0
     out = script.summarize(c, vx, alive, skip=skip)
     walking = (c > 0) & alive
-    assert out["envs"] == 199 and out["walking_envs"] == int(walking.sum())
+    assert out["envs"] == 199 and out["walking_envs"] == int(walking.sum()) and out["backward_envs"] == 1
     assert out["slope"] == pytest.approx(0.9, abs=0.01) and out["intercept"] == pytest.approx(-0.1, abs=0.01)
     assert out["correlation"] > 0.99
     assert [(b["from"], b["to"]) for b in out["bins"]] == [(0.2, 0.4), (0.4, 0.6), (0.6, 0.8), (0.8, 1.0)]
@@ -237,6 +238,9 @@ def test_vx_tracking_recovers_a_planted_undershoot_per_command_bin():
         assert b["speed"] == pytest.approx(0.9 * b["command"] - 0.1, abs=0.01)
         assert b["ratio"] == pytest.approx(b["speed"] / b["command"])
     assert out["standing"]["envs"] == int(((c == 0) & alive).sum()) and out["standing"]["speed"] == pytest.approx(0.02, abs=0.01)
+    sideways = (c == 0) & (np.arange(n) % 2 == 0)  # told v_x 0 but a v_y: not standing
+    assert script.summarize(c, vx, alive, skip=skip, standing=(c == 0) & ~sideways)["standing"]["envs"] == \
+        int(((c == 0) & ~sideways & alive).sum())
     terms = {"reward/tracking_lin_vel": np.broadcast_to(0.02 * c[None], (steps, n)).copy(),
              "reward/torques": np.full((steps, n), -0.001)}
     terms["reward/torques"][:skip] = -9.0  # the first second: left out
