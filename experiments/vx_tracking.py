@@ -25,11 +25,11 @@ import sys
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from swaqjax.env.observations import base_state
 from swaqjax.eval.pipeline import action_sample
+from swaqjax.eval.rollout import _action
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import curriculum_rates as CR  # noqa: E402
@@ -41,18 +41,13 @@ def forward_speeds(env, actor, method, variables, keys, levels, cols, steps: int
                    sample: float | None) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """(command (v_x, v_y) [N, 2] m/s at the start, {"vx": base body-frame v_x [steps, N] m/s, "reward/<term>":
     its weighted reward per step [steps, N]}, alive to the end [N]). Actions: the mean (`sample`
-    None), or mean + min(std, sample) * N(0, 1)."""
-    def draw(out, key):
-        if sample is None:
-            return out.mean[0]
-        std = jnp.minimum(jnp.exp(out.log_std), sample)
-        return out.mean[0] + std * jax.random.normal(key, out.mean[0].shape)
-
+    None), or mean + min(std, sample) * N(0, 1) (eval's `_action`)."""
     def record(state, nxt, alive):
         terms = {k: v for k, v in nxt.metrics.items() if k.startswith("reward/")}
         return {"vx": jax.vmap(base_state)(nxt.data.qpos, nxt.data.qvel).lin_vel[:, 0], **terms}
 
-    start, records, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps, draw, record)
+    start, records, alive = CR.walk(env, actor, method, variables, keys, levels, cols, steps,
+                                    lambda out, key: _action(out, key, sample), record)
     return np.asarray(start.command[:, :2]), records, alive
 
 
