@@ -45,6 +45,7 @@ from swaqjax.networks.swaq import deployed_params, is_training_only_name
 from swaqjax.robots import get_robot
 
 PARITY_TOL = 1e-4  # max abs action difference onnxruntime vs JAX
+REFERENCE_PRECISION = "highest"  # the JAX side of the parity: float32 products on a GPU too (not TF32)
 DEFAULT_PARITY_STEPS = 500
 
 
@@ -75,11 +76,23 @@ def run_onnx(session: Any, carry: Sequence[dict], obs: np.ndarray, resets: np.nd
     return np.stack(actions)
 
 
+def reference_program(actor: Any, variables: Any, obs: np.ndarray, resets: np.ndarray) -> Any:
+    """The JAX deployed path over obs [T, B, D] as one lowered program (`.compile()` runs it),
+    its products at REFERENCE_PRECISION whatever the backend's default: on a GPU, XLA's default
+    float32 product is TF32 (10-bit mantissa), which moved a DWAQ's actions 1.3e-2 from
+    onnxruntime's float32 (twenty-ninth session), 100 x PARITY_TOL."""
+    def policy(v, o, r):
+        return actor.apply(v, actor.initialize_carry(o.shape[1]), o, r, method="policy")[1].mean
+
+    with jax.default_matmul_precision(REFERENCE_PRECISION):
+        return jax.jit(policy).lower(variables, jnp.asarray(obs), jnp.asarray(resets))
+
+
 def run_jax(actor: Any, variables: Any, obs: np.ndarray, resets: np.ndarray) -> np.ndarray:
-    """Actions [T, B, A] of the JAX deployed path on the same stream (one `policy` call over T)."""
-    _, out = jax.jit(lambda v, o, r: actor.apply(v, actor.initialize_carry(o.shape[1]), o, r, method="policy"))(
-        variables, jnp.asarray(obs), jnp.asarray(resets))
-    return np.asarray(out.mean)
+    """Actions [T, B, A] of the JAX deployed path on the same stream (one `policy` call over T),
+    at float32 precision on every backend (`reference_program`)."""
+    lowered = reference_program(actor, variables, obs, resets)
+    return np.asarray(lowered.compile()(variables, jnp.asarray(obs), jnp.asarray(resets)))
 
 
 def parity(actor: Any, variables: Any, onnx_bytes: bytes, carry: Sequence[dict], in_dim: int,

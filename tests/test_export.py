@@ -21,7 +21,7 @@ from swaqjax.deploy import bundle
 from swaqjax.deploy.contract import ContractError, read_contract, term_slices, validate_contract
 from swaqjax.deploy.jax_policy import actor_module, load_policy_folder
 from swaqjax.deploy.onnx_graph import build_onnx, carry_to_onnx
-from swaqjax.export import PARITY_TOL, main, run_jax
+from swaqjax.export import PARITY_TOL, main, reference_program, run_jax
 from swaqjax.networks import DWAQActor, MLPActor, RecurrentActor, TransformerActor, deployed_params
 from swaqjax.robots import get_robot
 from conftest import random_like
@@ -184,3 +184,16 @@ def test_onnx_policy_batch_and_reset(tiny_policy):
     a2 = two.step(np.stack([xs[0], xs[0]]))
     np.testing.assert_allclose(a2[0], fresh, atol=1e-6)  # row 0 starts over
     assert np.abs(a2[1] - fresh).max() > 1e-4  # row 1 remembers
+
+
+@pytest.mark.parametrize("kind", ["lstm", "dwaq"])
+def test_jax_reference_asks_for_float32_products(kind):
+    """The JAX side of the parity is lowered with every product at HIGHEST precision, so that on
+    a GPU (whose default float32 product is TF32) it is not 1e-2 away from onnxruntime's float32:
+    a DWAQ and a Transformer kept on an H100 failed the parity at 1.3e-2 / 3.4e-3 before."""
+    actor, T, B = ACTORS[kind], 4, 2
+    variables = deployed_params(_variables(actor, B))
+    obs, resets = np.zeros((T, B, D), np.float32), np.zeros((T, B), bool)
+    text = reference_program(actor, variables, obs, resets).as_text()
+    dots = [line for line in text.splitlines() if "dot_general" in line]
+    assert dots and all("HIGHEST" in line for line in dots), dots[:2]
