@@ -65,6 +65,30 @@ MEAN_BEYOND_CLIP = "policy/mean_beyond_clip"  # the worst joint's share of steps
 TRANSITIONS_PER_S = "time/transitions_per_s"
 ITERATION_S = "time/iteration_s"
 FLOAT32_MAX = float(np.finfo(np.float32).max)
+PEAK_START_WINDOW = 10  # iterations: the moving average whose first rise ends the curriculum's start
+
+
+def peak_level(levels: Iterable[float | None]) -> float | None:
+    """The peak mean terrain level a run earned: the maximum of `levels` (`terrain/mean_level`, one
+    per iteration in order; None / NaN skipped) from the curriculum's first low point on.
+
+    Episodes start at random levels in [0, env.terrain.max_init_level] (a mean of 2 at the default
+    4), and the mean level first falls while the untrained policy is demoted: the plain maximum
+    counts that start (a G1 Transformer at 500 iterations "peaked" at 2.02 while it had climbed
+    back to 1.04; a run that never learns would peak at 2). The low point is where the
+    PEAK_START_WINDOW-iteration moving average first rises (a run whose curve rises from its
+    first row, a fork, keeps every row); a curve that never rises gives its last value. None if
+    no value is finite.
+    """
+    x = np.array([float(v) for v in levels if v is not None], float)
+    x = x[np.isfinite(x)]
+    if not x.size:
+        return None
+    w = min(PEAK_START_WINDOW, x.size)
+    smooth = np.convolve(x, np.ones(w) / w, mode="valid")  # smooth[i]: the mean of x[i : i + w]
+    rises = np.flatnonzero(np.diff(smooth) > 0)
+    start = int(rises[0]) if rises.size else x.size - 1
+    return float(np.max(x[start:]))
 
 
 def _flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

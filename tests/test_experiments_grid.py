@@ -313,8 +313,8 @@ def test_real_grid_keeps_each_finished_run_compactly(real):
 
 
 def test_real_report_from_the_kept_folders_equals_the_report_from_the_runs(real, tmp_path):
-    from_runs = REP.build_report(R.load_runs("go1", real.runs, tmp_path / "no_results"), "go1")
-    from_kept = REP.build_report(R.load_runs("go1", tmp_path / "no_runs", real.results), "go1")
+    from_runs = REP.build_report(R.load_runs("go1", real.runs, tmp_path / "no_results"), "go1", iterations=2)
+    from_kept = REP.build_report(R.load_runs("go1", tmp_path / "no_runs", real.results), "go1", iterations=2)
     assert [e["source"] for e in from_runs["runs"]] == ["runs", "runs"]
     assert [e["source"] for e in from_kept["runs"]] == ["results", "results"]
     strip = lambda rep: {k: rep[k] for k in ("methods", "claims", "orderings", "protocol")}  # noqa: E731

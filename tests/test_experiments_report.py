@@ -83,7 +83,7 @@ def grid(tmp_path_factory):
     write_run(runs, "g1_swaq_gpu", "swaq", 0, synthetic_rows(9.0, 0.5, 100.0))
     write_run(runs, "g1_swaq_s0", "swaq", 0, synthetic_rows(9.0, 0.5, 100.0, n=40))
     records = R.load_runs("g1", runs, results)
-    return SimpleNamespace(runs=runs, results=results, records=records, report=REP.build_report(records, "g1"))
+    return SimpleNamespace(runs=runs, results=results, records=records, report=REP.build_report(records, "g1", iterations=ITERATIONS))
 
 
 def test_runs_used_are_the_finished_grid_runs_kept_copies_first(grid):
@@ -93,7 +93,7 @@ def test_runs_used_are_the_finished_grid_runs_kept_copies_first(grid):
     assert by_name["g1_swaq_s0"]["source"] == "results" and by_name["g1_swaq_s0"]["finished"]
     assert by_name["g1_dwaq_s3"]["used"] is False and by_name["g1_dwaq_s3"]["source"] == "runs"
     assert grid.report["methods"]["dwaq"]["n"] == 3
-    partial = REP.build_report(grid.records, "g1", include_partial=True)
+    partial = REP.build_report(grid.records, "g1", include_partial=True, iterations=ITERATIONS)
     assert partial["methods"]["dwaq"]["n"] == 4
     assert "**Unfinished runs are included**" in format_markdown(partial)
 
@@ -137,7 +137,7 @@ def test_the_paper_ordering_kept_says_nothing_differs(grid):
     # raise SWAQ above DWAQ (and its return): the headline claim now holds
     records = [r._replace(rows=synthetic_rows(6.5 + 0.1 * r.seed, 0.5, 200.0)) if r.method == "swaq" else r
                for r in grid.records]
-    report = REP.build_report(records, "g1")
+    report = REP.build_report(records, "g1", iterations=ITERATIONS)
     claim = next(c for c in report["claims"] if (c["a"], c["b"], c["outcome"]) == ("swaq", "dwaq", "peak_level"))
     assert claim["verdict"].startswith("holds")
     md = format_markdown(report)
@@ -149,17 +149,17 @@ def test_runs_of_other_settings_are_flagged(grid):
     odd = grid.records[0]
     config = {**odd.config, "ppo": {**odd.config["ppo"], "learning_rate": 3e-4}}
     records = [odd._replace(config=config), *grid.records[1:]]
-    md = format_markdown(REP.build_report(records, "g1"))
+    md = format_markdown(REP.build_report(records, "g1", iterations=ITERATIONS))
     assert f"**Protocols differ:** {odd.name} differs from" not in md  # the first run is the reference
     records = [grid.records[0], odd._replace(config=config, name="g1_x")]
-    md = format_markdown(REP.build_report(records, "g1"))
+    md = format_markdown(REP.build_report(records, "g1", iterations=ITERATIONS))
     assert "**Protocols differ:** g1_x differs from" in md and "ppo.learning_rate" in md
 
 
 def test_report_files_and_cli(grid, tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["report", "--robot", "g1", "--out", str(out), "--runs-dir", str(grid.runs),
-                 "--results", str(grid.results), "--smooth", "5"])
+                 "--results", str(grid.results), "--smooth", "5", "--iterations", str(ITERATIONS)])
     assert code == 0
     printed = capsys.readouterr().out
     assert "report of 15 run(s) (16 found)" in printed
@@ -200,7 +200,7 @@ def test_kept_runs_outside_the_grid_are_listed_apart_never_aggregated(tmp_path, 
     (fork / R.KEPT_MANIFEST).write_text(json.dumps({"checkpoint": ITERATIONS, "finished": True}))
     others = R.load_other_kept("g1", results)
     assert [r.name for r in others] == ["g1_swaq_fork"]
-    report = REP.build_report(R.load_runs("g1", tmp_path / "runs", results), "g1", others=others)
+    report = REP.build_report(R.load_runs("g1", tmp_path / "runs", results), "g1", others=others, iterations=ITERATIONS)
     assert [e["name"] for e in report["runs"]] == ["g1_swaq_s0"]
     assert report["methods"]["swaq"]["n"] == 1  # the fork's 7.0 is not averaged in
     assert report["methods"]["swaq"]["outcomes"]["peak_level"]["mean"] == pytest.approx(5.0)
@@ -213,15 +213,44 @@ def test_kept_runs_outside_the_grid_are_listed_apart_never_aggregated(tmp_path, 
     assert "| g1_swaq_fork | finished | 120 |" in md and "| 7.000 |" in md
     assert "forked from runs/g1_swaq_s0 at 60 (`env.fall_height_over` base → feet)" in md
     assert main(["report", "--robot", "g1", "--out", str(tmp_path / "out"), "--runs-dir", str(tmp_path / "runs"),
-                 "--results", str(results)]) == 0
+                 "--results", str(results), "--iterations", str(ITERATIONS)]) == 0
     assert "report of 1 run(s) (1 found) for g1, and 1 kept run(s) outside the grid listed apart" in capsys.readouterr().out
     written = (tmp_path / "out" / "report.md").read_text()
-    assert "Dashed: the kept runs outside the grid (below), each alone, never averaged in." in written
+    assert "Dashed: runs not in the Table (below: kept runs outside the grid, grid runs short of the protocol's " \
+        "iterations), each alone, never averaged in." in written
     # the figures draw it too, dashed and alone: SWAQ's band is the grid seed's, the fork its own curve
     from swaqjax.experiments.figures import panel_curves
     grid_rows = [r.rows for r in R.load_runs("g1", tmp_path / "runs", results)]
     curves = panel_curves({"swaq": grid_rows}, P.SYSTEMS, "terrain/mean_level", 1,
                           [(o.name, o.method, o.rows) for o in others])
-    assert [(c["label"], c["dashed"]) for c in curves] == [("SWAQ (n=1)", False), ("g1_swaq_fork (outside the grid)", True)]
+    assert [(c["label"], c["dashed"]) for c in curves] == [("SWAQ (n=1)", False), ("g1_swaq_fork", True)]
     assert curves[0]["band"].mean.max() == pytest.approx(5.0) and curves[1]["band"].mean.max() == pytest.approx(7.0)
     assert panel_curves({}, P.ABLATIONS, "terrain/mean_level", 1, [(o.name, o.method, o.rows) for o in others]) == []
+
+
+def test_a_run_stopped_at_its_own_shorter_iterations_is_listed_not_aggregated(tmp_path, capsys):
+    """A 500-iteration baseline check (its config asked for 500: "finished" by its own count) is
+    not a protocol run: the report of the protocol's iterations lists it and leaves it out of the
+    Table, the claims and the curves; a report of its own count aggregates it."""
+    results = tmp_path / "results"
+    write_kept(results, "swaq", 0, synthetic_rows(5.0, 0.5, 90.0))
+    short = write_kept(results, "dwaq", 0, synthetic_rows(3.0, 0.4, 30.0, n=60), done=60)
+    config = json.loads((short / "config.json").read_text())
+    write_config(short, {**config, "iterations": 60})
+    records = R.load_runs("g1", tmp_path / "runs", results)
+    report = REP.build_report(records, "g1", iterations=ITERATIONS)
+    by_name = {e["name"]: e for e in report["runs"]}
+    assert by_name["g1_dwaq_s0"]["finished"] and not by_name["g1_dwaq_s0"]["complete"]
+    assert by_name["g1_dwaq_s0"]["used"] is False and by_name["g1_swaq_s0"]["used"] is True
+    assert "dwaq" not in report["methods"] and report["iterations"] == ITERATIONS
+    md = format_markdown(report)
+    assert f"| g1_dwaq_s0 | stopped at its own 60 (of the protocol's {ITERATIONS}) | 60 |" in md
+    assert f"Stopped short of the protocol's {ITERATIONS} iterations at their own count" in md
+    assert f"from 1 run(s) trained to {ITERATIONS} iterations of 2 found" in md
+    assert [(label, m) for label, m, _ in REP.dashed_runs(report, records)] == \
+        [("g1_dwaq_s0 (60 it., not in the Table)", "dwaq")]  # drawn dashed beside the Table's bands
+    assert REP.build_report(records, "g1", iterations=60)["methods"]["dwaq"]["n"] == 1
+    # the default protocol is the paper's 6000: neither synthetic run is aggregated
+    assert REP.build_report(records, "g1")["methods"] == {}
+    with pytest.raises(ValueError, match="iterations 0"):
+        REP.build_report(records, "g1", iterations=0)

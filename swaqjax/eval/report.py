@@ -127,7 +127,7 @@ def training_summary(metrics_path: Path) -> dict[str, Any] | None:
         "iterations_trained": int(it[-1]) + 1,
         "last_iteration": int(it[-1]),
         "rows": len(rows),
-        "peak_mean_level": peak(M.TERRAIN_MEAN_LEVEL),
+        "peak_mean_level": M.peak_level(series(M.TERRAIN_MEAN_LEVEL)),
         "vx_error_last100": float(np.nanmean(vx)) if np.isfinite(vx).any() else None,
         "final_return": float(ret[ok[-1]]) if ok.size else None,
         "final_return_iteration": int(it[ok[-1]]) if ok.size else None,

@@ -2,7 +2,7 @@
 
     python -m swaqjax.experiments run --robot g1 --methods swaq dwaq mlp lstm_heightmap transformer --seeds 0 1 2 \\
         [--ablations] [--iterations N] [--time-limit-min M] [--set PATH=VALUE ...] [--dry-run]
-    python -m swaqjax.experiments report --robot g1 [--out DIR] [--results DIR] [--include-partial]
+    python -m swaqjax.experiments report --robot g1 [--out DIR] [--results DIR] [--iterations N] [--include-partial]
     python -m swaqjax.experiments keep --run runs/g1_swaq_s0 [runs/...] [--results DIR] [--resumable]
     python -m swaqjax.experiments restore --kept results/g1/g1_swaq_s0 [...] [--runs-dir DIR] [--force]
 
@@ -59,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--runs-dir", default=str(R.RUNS_DIR), help="training runs (default runs)")
     rep.add_argument("--tag", default="", help="the grid's run-name suffix (default none)")
     rep.add_argument("--include-partial", action="store_true", help="aggregate unfinished runs too")
+    rep.add_argument("--iterations", type=int, help="the protocol's iterations: runs trained less far are listed, "
+                     "not aggregated (default the paper's 6000; the grid's --iterations if it had one)")
     rep.add_argument("--smooth", type=int, help="moving-average window of the curves (default 50)")
 
     keep = sub.add_parser("keep", help="keep finished runs in compact form under --results")
@@ -105,7 +107,8 @@ def _report(args: argparse.Namespace, log) -> int:
     if args.smooth is not None and args.smooth < 1:
         raise ValueError(f"--smooth {args.smooth}: a window of at least 1 iteration")
     report, paths = make_report(args.robot, None if args.out is None else Path(args.out), Path(args.runs_dir),
-                                Path(args.results), args.tag, args.include_partial, args.smooth, log=log)
+                                Path(args.results), args.tag, args.include_partial, args.smooth, log=log,
+                                iterations=args.iterations)
     used = sum(e["used"] for e in report["runs"])
     others = len(report["other_runs"])
     log(f"report of {used} run(s) ({len(report['runs'])} found) for {args.robot}"

@@ -36,8 +36,8 @@ def method_band(runs_rows: Sequence[Sequence[dict]], key: str, smooth: int = SMO
 def panel_curves(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequence[str], key: str,
                  smooth: int = SMOOTH, others: Sequence[tuple[str, str, Sequence[dict]]] = ()) -> list[dict]:
     """What one panel of `key` draws, in order: per method of `methods` with runs in `groups` its
-    band over seeds (`solid`), then each of `others` (name, method, rows: a kept run outside the
-    grid) whose method is in `methods`, alone and smoothed the same way (`dashed`, never averaged
+    band over seeds (`solid`), then each of `others` (label, method, rows: a run not in the
+    Table: a kept run outside the grid, or a grid run short of the protocol) whose method is in `methods`, alone and smoothed the same way (`dashed`, never averaged
     in). Each curve: {"label", "method", "dashed", "band"}; curves with no finite value are left out."""
     curves = []
     for method in methods:
@@ -45,9 +45,9 @@ def panel_curves(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequen
             b = method_band(groups[method], key, smooth)
             curves.append({"label": f"{P.label(method)} (n={len(groups[method])})", "method": method,
                            "dashed": False, "band": b})
-    for name, method, rows in others:
+    for label, method, rows in others:
         if method in methods:
-            curves.append({"label": f"{name} (outside the grid)", "method": method, "dashed": True,
+            curves.append({"label": label, "method": method, "dashed": True,
                            "band": method_band([rows], key, smooth)})
     return [c for c in curves if np.isfinite(c["band"].mean).any()]
 
@@ -84,6 +84,6 @@ def plot_methods(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequen
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=6)
-    note = "; dashed: kept runs outside the grid, one run each" if dashed_any else ""
+    note = "; dashed: runs not in the Table, one run each" if dashed_any else ""
     fig.suptitle(f"{title} (mean over seeds, 95 % t band; {smooth}-iteration moving average{note})", fontsize=10)
     return save_figure(fig, path, _DPI)

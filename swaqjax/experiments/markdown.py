@@ -142,6 +142,10 @@ def differences(report: dict) -> list[str]:
                    "(their rows, claims and curves are empty).")
     for d in report["protocol"]["differences"]:
         out.append(f"**Protocols differ:** {d['run']} differs from {d['reference']} in {', '.join(d['fields'])}.")
+    short = [e["name"] for e in report["runs"] if e["finished"] and not e.get("complete", True) and not e["used"]]
+    if short:
+        out.append(f"Stopped short of the protocol's {report['iterations']} iterations at their own count, so listed "
+                   f"under Runs but not in the Table: {', '.join(short)}.")
     if report["include_partial"]:
         out.append("**Unfinished runs are included** (`--include-partial`): their outcomes cover fewer iterations.")
     if not any(x.startswith("**") for x in out):
@@ -176,13 +180,22 @@ def _together(entry: dict) -> str:
     return f" ({entry['group_size']} seeds in one program)" if entry["group_size"] > 1 else ""
 
 
+def _status(entry: dict, iterations: int) -> str:
+    """"finished", "stopped at its own 500 (of the protocol's 6000)" or "unfinished (290/500)"."""
+    if entry.get("complete", entry["finished"]):
+        return "finished"
+    if entry["finished"]:
+        return f"stopped at its own {entry['iterations']} (of the protocol's {iterations})"
+    return f"unfinished ({entry['done'] or 0}/{entry['iterations']})"
+
+
 def runs_table(report: dict, key: str = "runs") -> list[str]:
     """The table of `report[key]`: the grid's runs, or the kept runs outside it ("other_runs")."""
     lines = ["| run | status | iterations | card | kept in | peak level | v_x error | final return | tracking | "
              "training time | in the Table |", "|" + "---|" * 11]
     for e in report.get(key, []):
         o = e["outcomes"]
-        status = "finished" if e["finished"] else f"unfinished ({e['done'] or 0}/{e['iterations']})"
+        status = _status(e, report.get("iterations", P.PAPER_ITERATIONS))
         lines.append(f"| {e['name']} | {status} | {e['rows']} | {', '.join(map(_short_device, e['devices']))} | "
                      f"{e['source']} | {_num(o['peak_level'], '.3f')} | {_num(o['vx_error_last100'], '.3f')} | "
                      f"{_num(o['return_last100'], '.3g')} | {_num(o['tracking_last100'], '.3g')} | "
@@ -227,7 +240,8 @@ def format_markdown(report: dict) -> str:
         f"# {robot}: the paper's experiments on our runs",
         "",
         f"Made by `python -m swaqjax.experiments report --robot {report['robot']}` on {report['generated']} from "
-        f"{len(used)} {'finished ' if not report['include_partial'] else ''}run(s) of {len(report['runs'])} found "
+        f"{len(used)} run(s) {'' if report['include_partial'] else 'trained to ' + str(report.get('iterations', P.PAPER_ITERATIONS)) + ' iterations '}"
+        f"of {len(report['runs'])} found "
         f"(`{report['sources']['runs_dir']}/`, `{report['sources']['results']}/`). Protocol: "
         f"{report['protocol']['name'] or DASH}. Every number is a mean ± 95 % confidence interval over seeds "
         "(Student t; n seeds shown; n = 1 has no interval); the paper's numbers are one run each, "
@@ -245,7 +259,7 @@ def format_markdown(report: dict) -> str:
         *table(report),
         "",
         "Training time: the sum of the iterations' wall time (`time/iteration_s`, compilation excluded) on the "
-        "card(s) the runs recorded. Peak mean terrain level: the maximum over iterations of `terrain/mean_level`. "
+        "card(s) the runs recorded. Peak mean terrain level: the maximum of `terrain/mean_level` from the curriculum's first low point on (the episodes' random start levels not counted). "
         "Actor parameters and MACs: swaqjax.complexity for the runs' network config (docs/DESIGN.md, \"Methods\", "
         "says why DWAQ and the Transformer differ from the paper's).",
         *([] if not any(e["used"] and e["group_size"] > 1 for e in report["runs"]) else [
@@ -259,8 +273,9 @@ def format_markdown(report: dict) -> str:
                   f"![SWAQ and its ablations]({fig['ablations']})", "",
                   f"Mean over seeds with a 95 % t band (where at least 2 seeds reach an iteration), each run "
                   f"smoothed over {report.get('smooth', DASH)} iterations first; n in the legend."
-                  + (" Dashed: the kept runs outside the grid (below), each alone, never averaged in."
-                     if report.get("other_runs") else ""), ""]
+                  + (" Dashed: runs not in the Table (below: kept runs outside the grid, grid runs short of the "
+                     "protocol's iterations), each alone, never averaged in."
+                     if report.get("other_runs") or any(not e["used"] for e in report["runs"]) else ""), ""]
     lines += ["## The paper's claims, tested", "", *claims(report), "",
               "A − B is in the outcome's units (for the return and the rewards: higher is better); the CI and p are "
               "Welch's (unequal variances, Welch–Satterthwaite degrees of freedom), two-sided. \"holds\" / "

@@ -1,6 +1,8 @@
 """The headline numbers of one run, from its metrics rows (the Table's columns, per seed).
 
-    peak_level         max over iterations of `terrain/mean_level`    (the paper's "peak mean terrain level")
+    peak_level         max of `terrain/mean_level` from the curriculum's first low point on
+                       (`metrics.peak_level`: the start levels are not counted; the paper's
+                       "peak mean terrain level")
     vx_error_last100   mean of `tracking/vx_error` over the last 100 rows [m/s] (the paper's column;
                        the same numbers as swaqjax.eval's `training` summary)
     return_last100     mean of `episode/return` over the last 100 rows (iterations where no
@@ -40,11 +42,9 @@ def _mean(x: np.ndarray) -> float | None:
 
 def run_outcomes(rows: Sequence[dict], last: int = LAST) -> dict:
     """The module docstring's numbers for `rows` (sorted by iteration)."""
-    level = series(rows, M.TERRAIN_MEAN_LEVEL)
-    ok = level[np.isfinite(level)]
     secs = series(rows, M.ITERATION_S)
     return {
-        "peak_level": float(np.max(ok)) if ok.size else None,
+        "peak_level": M.peak_level(series(rows, M.TERRAIN_MEAN_LEVEL)),
         "vx_error_last100": _mean(series(rows, M.TRACKING_VX_ERROR)[-last:]),
         "return_last100": _mean(series(rows, M.EPISODE_RETURN)[-last:]),
         "tracking_last100": _mean(series(rows, M.TRACKING_LIN_VEL_REWARD)[-last:]),

@@ -9,16 +9,18 @@ swaqjax.experiments.runs) into one JSON-ready dict; `write_report` writes it to 
     curves_systems.png     the five systems (the paper's Fig. "simulation_training_curves")
     curves_ablations.png   SWAQ and its three ablations (Fig. "auxiliary_objective_ablations")
 
-What is aggregated: the finished runs (all runs with `include_partial`), per method, each
+What is aggregated: the runs trained to the protocol's `iterations` (default the paper's 6000;
+a run that stopped at its own, shorter `iterations`, e.g. a 500-iteration baseline check, is
+listed, not aggregated; all runs with `include_partial`), per method, each
 outcome (`outcomes.run_outcomes`) as mean +- 95 % Student t interval over seeds (n shown; no
 interval for n = 1); the actor's size and MACs from swaqjax.complexity for the run's config;
 the paper's Table beside it (`paper.PAPER_TABLE`); the paper's claims (`paper.CLAIMS`) as Welch
 tests of the difference between two methods; and, per Table column, the pairs of methods whose
 order differs from the paper's.
 
-report.json (schema "swaqjax.experiments.report/1"): robot, generated, include_partial, sources,
-paper {source, card, table}, runs [{name, method, seed, source, path, done, iterations,
-finished, devices, commits, outcomes, used}], other_runs [the same, plus forks [{source, iteration,
+report.json (schema "swaqjax.experiments.report/1"): robot, generated, include_partial, iterations
+(the protocol's), sources, paper {source, card, table}, runs [{name, method, seed, source, path, done,
+iterations, finished (its own iterations), complete (the protocol's), devices, commits, outcomes, used}], other_runs [the same, plus forks [{source, iteration,
 changed}]: kept runs the grid does not name, listed, never aggregated], methods {method: {label, n, seeds, runs, devices,
 iterations, outcomes {key: interval}, train_time_s, complexity, paper}}, claims [...],
 orderings {outcome: {paper, ours, differs}}, protocol {name, differences}, figures {...}.
@@ -55,9 +57,15 @@ def _commits(rec: R.RunRecord) -> list[str]:
     return sorted({s["commit"] for s in rec.sessions if s.get("event") == "start" and s.get("commit")})
 
 
-def _run_entry(rec: R.RunRecord, used: bool) -> dict:
+def _complete(rec: R.RunRecord, iterations: int) -> bool:
+    """Trained (checkpointed) to the protocol's `iterations`, whatever its own config asked."""
+    return rec.done is not None and rec.done >= iterations
+
+
+def _run_entry(rec: R.RunRecord, used: bool, iterations: int) -> dict:
     return {"name": rec.name, "method": rec.method, "seed": rec.seed, "source": rec.source, "path": str(rec.path),
             "done": rec.done, "iterations": rec.iterations, "rows": len(rec.rows), "finished": rec.finished,
+            "complete": _complete(rec, iterations),
             "devices": rec.devices, "commits": _commits(rec), "outcomes": O.run_outcomes(rec.rows), "used": used,
             "commands": sorted({s["command"] for s in rec.sessions if s.get("event") == "start" and s.get("command")}),
             "group_size": max([len(s.get("group") or [rec.name]) for s in rec.sessions if s.get("event") == "start"],
@@ -169,20 +177,24 @@ def _protocol(records: Sequence[R.RunRecord]) -> dict:
     return {"name": protocol(C.from_dict(C.TrainConfig, first.config)), "differences": diffs}
 
 
-def _other_entry(rec: R.RunRecord) -> dict:
+def _other_entry(rec: R.RunRecord, iterations: int) -> dict:
     """A kept run outside the grid: its entry as a run's, never used, with its forks (the
     sessions that started it from another run's checkpoint, and what they changed)."""
     forks = [{"source": s.get("source"), "iteration": s.get("iteration"), "changed": s.get("changed", {})}
              for s in rec.sessions if s.get("event") == "fork"]
-    return {**_run_entry(rec, used=False), "forks": forks}
+    return {**_run_entry(rec, False, iterations), "forks": forks}
 
 
 def build_report(records: Sequence[R.RunRecord], robot: str, tag: str = "", include_partial: bool = False,
-                 sources: dict | None = None, others: Sequence[R.RunRecord] = ()) -> dict:
+                 sources: dict | None = None, others: Sequence[R.RunRecord] = (), iterations: int | None = None) -> dict:
     """The report dict of the module docstring from `records` (`runs.load_runs`); `others`
-    (`runs.load_other_kept`) are listed apart as "other_runs", not aggregated."""
+    (`runs.load_other_kept`) are listed apart as "other_runs", not aggregated. `iterations`: the
+    protocol's (None: the paper's); only runs trained that far are aggregated, unless `include_partial`."""
+    iterations = P.PAPER_ITERATIONS if iterations is None else int(iterations)
+    if iterations < 1:
+        raise ValueError(f"iterations {iterations}: the protocol's iteration count is at least 1")
     records = [r for r in records if r.rows]
-    entries = [_run_entry(r, used=r.finished or include_partial) for r in records]
+    entries = [_run_entry(r, include_partial or _complete(r, iterations), iterations) for r in records]
     present = sorted({e["method"] for e in entries if e["used"]},
                      key=lambda m: (P.PRIORITY.index(m) if m in P.PRIORITY else len(P.PRIORITY), m))
     methods = {m: _method_entry(robot, m, entries, records) for m in present}
@@ -192,11 +204,12 @@ def build_report(records: Sequence[R.RunRecord], robot: str, tag: str = "", incl
         "generated": time.strftime("%Y-%m-%d %H:%M"),
         "tag": tag,
         "include_partial": include_partial,
+        "iterations": iterations,
         "sources": sources or {"runs_dir": str(R.RUNS_DIR), "results": str(R.results_dir_for(R.RESULTS_DIR, robot))},
         "paper": {"source": P.PAPER_SOURCE, "card": P.PAPER_CARD, "iterations": P.PAPER_ITERATIONS,
                   "table": {m: row._asdict() for m, row in P.PAPER_TABLE.items()}},
         "runs": entries,
-        "other_runs": [_other_entry(r) for r in others if r.rows],
+        "other_runs": [_other_entry(r, iterations) for r in others if r.rows],
         "methods": methods,
         "claims": _claims(entries),
         "orderings": _orderings(methods, entries),
@@ -204,6 +217,15 @@ def build_report(records: Sequence[R.RunRecord], robot: str, tag: str = "", incl
         "figures": {},
         "smooth": None,
     }
+
+
+def dashed_runs(report: dict, records: Sequence[R.RunRecord], others: Sequence[R.RunRecord] = ()) -> list[tuple]:
+    """The runs the figures draw dashed, each alone: (label, method, rows) of the kept runs outside
+    the grid and of the grid runs `report` does not aggregate (short of the protocol's iterations)."""
+    used = {e["name"] for e in report["runs"] if e["used"]}
+    return [(f"{r.name} (not in the grid)", r.method, r.rows) for r in others if r.rows] + [
+        (f"{r.name} ({len(r.rows)} it., not in the Table)", r.method, r.rows)
+        for r in records if r.rows and r.name not in used]
 
 
 def write_report(report: dict, records: Sequence[R.RunRecord], out_dir: Path, smooth: int | None = None,
@@ -223,7 +245,7 @@ def write_report(report: dict, records: Sequence[R.RunRecord], out_dir: Path, sm
             groups.setdefault(r.method, []).append(r.rows)
     robot = report["robot"].upper()
     report["smooth"] = SMOOTH if smooth is None else int(smooth)
-    apart = [(r.name, r.method, r.rows) for r in others if r.rows]
+    apart = dashed_runs(report, records, others)
     paths = [plot_methods(groups, P.SYSTEMS, out_dir / FIGURES["systems"], f"{robot}: the five systems",
                           report["smooth"], apart),
              plot_methods(groups, P.ABLATION_FIGURE, out_dir / FIGURES["ablations"],
@@ -240,12 +262,12 @@ def write_report(report: dict, records: Sequence[R.RunRecord], out_dir: Path, sm
 
 def make_report(robot: str, out_dir: Path | None = None, runs_dir: Path = R.RUNS_DIR,
                 results_root: Path = R.RESULTS_DIR, tag: str = "", include_partial: bool = False,
-                smooth: int | None = None, log: Any = None) -> tuple[dict, list[Path]]:
-    """Load the runs of `robot`, build the report and write it to `out_dir` (default
-    docs/results/<robot>/): (report, paths written)."""
+                smooth: int | None = None, log: Any = None, iterations: int | None = None) -> tuple[dict, list[Path]]:
+    """Load the runs of `robot`, build the report (`iterations`: the protocol's, None: the paper's)
+    and write it to `out_dir` (default docs/results/<robot>/): (report, paths written)."""
     records = R.load_runs(robot, runs_dir, results_root, tag, log=log)
     sources = {"runs_dir": str(runs_dir), "results": str(R.results_dir_for(results_root, robot))}
     others = R.load_other_kept(robot, results_root, tag)
-    report = build_report(records, robot, tag, include_partial, sources, others)
+    report = build_report(records, robot, tag, include_partial, sources, others, iterations)
     paths = write_report(report, records, default_out(robot) if out_dir is None else out_dir, smooth, others)
     return report, paths
