@@ -343,10 +343,12 @@ class PPOConfig:
     # how the update replays the actor's and the critic's LSTMs over the T steps (the same values
     # up to float rounding; docs/PERFORMANCE.md measures them): "scan" one lax.scan per network,
     # "fused" both networks in one lax.scan, "cudnn" each through cuDNN (jax.experimental.rnn; a
-    # CUDA GPU only). Networks without an LSTM (mlp, dwaq, transformer) are unaffected.
-    recurrence: str = "scan"
-    scan_unroll: int = 1  # LSTM steps per loop trip of "scan" / "fused"
-    hoist_input: bool = False  # "scan" / "fused": x @ w_ih for all T steps in one product before the loop
+    # CUDA GPU only). Networks without an LSTM (mlp, dwaq, transformer) are unaffected. The default,
+    # fused + hoisted + unrolled over the 24 steps, ran the G1's update in 0.085 s on an H100 against
+    # the plain scan's 0.138 s (1.63x; twenty-ninth session; cuDNN 0.503 s).
+    recurrence: str = "fused"
+    scan_unroll: int = 24  # LSTM steps per loop trip of "scan" / "fused" (>= ppo.num_steps: no loop)
+    hoist_input: bool = True  # "scan" / "fused": x @ w_ih for all T steps in one product before the loop
     # "cudnn": sequence slots per env, on average over the batch (a window cut at its episode starts
     # holds N + its resets at t >= 1 segments); a batch with more runs the scan instead (exact)
     cudnn_max_segments: int = 4

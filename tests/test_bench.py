@@ -123,6 +123,8 @@ def test_update_variants_are_timed_and_checked_against_the_first(tmp_path, capsy
     assert [r["variant"] for r in results] == variants
     same, fused, no_recon = results[:3]
     assert same["max_param_diff"] == 0.0 and _positive(same["max_param_step"]) and _positive(same["update_s"])
+    # a variant is on top of the plain scan, not of the (fused, hoisted, unrolled) defaults
+    assert (same["ppo"]["recurrence"], same["ppo"]["hoist_input"], same["ppo"]["scan_unroll"]) == ("scan", False, 1)
     assert fused["ppo"]["recurrence"] == "fused" and fused["ppo"]["hoist_input"] and fused["ppo"]["scan_unroll"] == 2
     assert fused["max_param_diff"] < 0.05 * fused["max_param_step"] and _positive(fused["over_first"])
     assert no_recon["max_param_diff"] > 0.5 * same["max_param_step"]

@@ -108,17 +108,22 @@ def _loss_and_grad(method_name: str, ppo: PPOConfig):
     return jax.jit(jax.value_and_grad(loss))(params)
 
 
-# (the plain fused loop, without hoisting or unrolling, is held to the scan in
-# test_several_lstms_in_one_scan_equal_each_alone)
+# the reference: one plain lax.scan per LSTM, a step per loop trip (the default until the
+# twenty-ninth session); the plain fused loop, without hoisting or unrolling, is held to it in
+# test_several_lstms_in_one_scan_equal_each_alone
+SCAN = dict(recurrence="scan", hoist_input=False, scan_unroll=1)
 VARIANTS = [{"recurrence": "fused", "hoist_input": True, "scan_unroll": 3},
-            {"recurrence": "scan", "hoist_input": True, "scan_unroll": 6}]
+            {"recurrence": "scan", "hoist_input": True, "scan_unroll": 6},
+            {},  # the default: fused, hoisted, unrolled past the T = 6 steps (24)
+            {"recurrence": "fused", "hoist_input": False, "scan_unroll": 24}]
 
 
 @pytest.mark.parametrize("method,variants", [("swaq", VARIANTS), ("mlp", VARIANTS[:1])])
 def test_every_recurrence_gives_the_scans_loss_and_gradient(method, variants):
     """SWAQ (LSTM actor and critic) and the MLP baseline (an LSTM critic alone): the loss and every
     parameter's gradient under each variant equal those of `recurrence=scan`."""
-    want_loss, want_grad = _loss_and_grad(method, PPOConfig())
+    assert PPOConfig().recurrence == "fused" and PPOConfig().scan_unroll == 24 and PPOConfig().hoist_input
+    want_loss, want_grad = _loss_and_grad(method, PPOConfig(**SCAN))
     assert np.isfinite(want_loss) and any(float(jnp.abs(g).max()) > 0 for g in jax.tree.leaves(want_grad))
     for variant in variants:
         loss, grad = _loss_and_grad(method, dataclasses.replace(PPOConfig(), **variant))

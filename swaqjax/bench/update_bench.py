@@ -27,7 +27,9 @@ from swaqjax.bench.train_bench import placed_state
 from swaqjax.networks.cudnn_lstm import on_cuda
 from swaqjax.train import build_trainer, collect, learn
 
-# comma-separated ppo.* settings; the first is the reference (today's default path)
+# comma-separated ppo.* settings, each on top of PLAIN_SCAN (so a variant names only what it
+# changes); the first is the reference: the plain scan, the default until the twenty-ninth session
+PLAIN_SCAN = ("recurrence=scan", "hoist_input=false", "scan_unroll=1")
 DEFAULT_VARIANTS = (
     "recurrence=scan",
     "recurrence=scan,hoist_input=true",
@@ -42,13 +44,14 @@ DEFAULT_VARIANTS = (
 
 
 def variant_overrides(variant: str) -> list[str]:
-    """"recurrence=fused,hoist_input=true" -> ["ppo.recurrence=fused", "ppo.hoist_input=true"]."""
+    """"recurrence=fused,hoist_input=true" -> the ppo overrides of PLAIN_SCAN, then the variant's:
+    [..., "ppo.recurrence=fused", "ppo.hoist_input=true"] (whatever the config's defaults are)."""
     items = [x.strip() for x in variant.split(",") if x.strip()]
     bad = [x for x in items if "=" not in x]
     if not items or bad:
         raise ValueError(f"--variants {variant!r}: each variant is NAME=VALUE[,NAME=VALUE...] of ppo settings "
                          "(e.g. recurrence=fused,hoist_input=true)")
-    return [f"ppo.{x}" for x in items]
+    return [f"ppo.{x}" for x in (*PLAIN_SCAN, *items)]
 
 
 def _max_abs_diff(a: Any, b: Any) -> float:
