@@ -117,3 +117,34 @@ def test_evidence_needs_pair_sh_results(tmp_path):
     (tmp_path / "1").mkdir()
     with pytest.raises(SystemExit):
         EV.main(["--calls", str(tmp_path / "1"), "--bench", str(tmp_path / "b")])
+
+
+def test_evidence_unpacks_grid_calls_kept_folders_and_logs(tmp_path, calls):
+    """grid.sh calls bring kept folders (results/ROBOT/NAME) back: each call's in order, a later
+    copy of a run replacing the earlier one whole; each call's grid.log is kept as grid_K.log."""
+    root = tmp_path / "repo"
+    stale = root / "results" / "g1" / "g1_swaq_s0"
+    stale.mkdir(parents=True)
+    (stale / "resume.tar.xz").write_bytes(b"old pack")  # an older kept copy: replaced, not merged
+    three, four = tmp_path / "3", tmp_path / "4"
+    for folder, ckpt in ((three, b"100"), (four, b"200")):
+        folder.mkdir()
+        kept = {"results/g1/g1_swaq_s0/kept.json": b'{"checkpoint": ' + ckpt + b"}",
+                "results/g1/g1_swaq_s0/config.json": b'{"robot": "g1"}'}
+        if folder is four:
+            kept["results/g1/g1_mlp_s0/kept.json"] = b'{"checkpoint": 50}'
+        _split(folder, "kept.tar", _tar(kept, gz=False), 2)
+        (folder / "grid.log").write_text(f"grid call {folder.name}\n")
+    bench = tmp_path / "bench" / "s99"
+    assert EV.main(["--calls", *map(str, calls), str(three), str(four), "--bench", str(bench),
+                    "--runs-dir", str(tmp_path / "runs"), "--root", str(root)]) == 0
+    assert json.loads((stale / "kept.json").read_text()) == {"checkpoint": 200}  # the latest call's
+    assert not (stale / "resume.tar.xz").exists()
+    assert (root / "results" / "g1" / "g1_mlp_s0" / "kept.json").is_file()
+    assert (bench / "grid_3.log").read_text() == "grid call 3\n" and (bench / "grid_4.log").is_file()
+    assert not (bench / "grid_1.log").exists()
+
+
+def test_evidence_refuses_a_kept_tar_outside_results(tmp_path):
+    with pytest.raises(ValueError, match="only results/ROBOT/NAME"):
+        EV.unpack_kept(_tar({"docs/x/y/z.json": b"{}"}, gz=False), tmp_path)

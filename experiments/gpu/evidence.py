@@ -1,4 +1,4 @@
-"""After `pair.sh` device calls: restore their runs here and write their evidence to docs/bench.
+"""After `pair.sh` / `grid.sh` device calls: restore their runs here and write their evidence to docs/bench.
 
     python3 experiments/gpu/evidence.py --calls /work/.device/1 /work/.device/2 --bench docs/bench/h100_2026-12-25_s27
 
@@ -7,12 +7,14 @@ train different runs. Every call's `results.tar.gz.partNN` (its runs' config, me
 plots, logs) is unpacked into `--runs-dir` (default runs) in that order, so a run's latest call
 wins; from the latest call that holds each, `NAME.ckpt.tar.partNN` (the run's latest checkpoint)
 too, and `jax_cache.tar` (XLA's programs: carry "runs/jax_cache" to the next machine
-of that GPU kind). Then, per run, `--bench` gets what docs/bench/README.md asks of a training run:
+of that GPU kind). Every call's `kept.tar.partNN` (grid.sh: results/ROBOT/NAME kept resumable) is
+unpacked into `--root` (default the repository) in call order, replacing an older kept copy of the
+same run. Then, per run, `--bench` gets what docs/bench/README.md asks of a training run:
 
     NAME.config.json  NAME.metrics.jsonl.gz (every row, `metrics.row_json`, a fixed gzip header)
     NAME.sessions.jsonl  NAME_curves.png  NAME_losses.png  NAME_rewards.png
     NAME.train_A-B.log   one per call that trained it (A, B: the iterations it went from and to)
-    gpu.txt
+    gpu.txt              grid_K.log (grid.sh's log of the K-th call, 1-based, where it ran)
 
 Last it names every other committed metrics file of the run (or of the run it was forked from)
 whose rows are the first rows of the new file: prefixes that docs/bench keeps once (remove them
@@ -62,6 +64,20 @@ def unpack(data: bytes, dest: Path, gz: bool) -> list[str]:
         names = tar.getnames()
         tar.extractall(dest, filter="data")
     return names
+
+
+def unpack_kept(data: bytes, root: Path) -> list[Path]:
+    """Unpack a kept.tar (results/ROBOT/NAME/... members) under `root`, each kept folder replacing
+    the one there (an older copy's files must not outlive it); the folders, relative to `root`."""
+    with tarfile.open(fileobj=io.BytesIO(data), mode="r:") as tar:
+        folders = sorted({Path(*Path(n).parts[:3]) for n in tar.getnames() if len(Path(n).parts) > 3})
+        bad = [str(f) for f in folders if f.parts[0] != "results"]
+        if bad:
+            raise ValueError(f"kept.tar holds {', '.join(bad)}: only results/ROBOT/NAME folders belong in it")
+        for f in folders:
+            shutil.rmtree(root / f, ignore_errors=True)
+        tar.extractall(root, filter="data")
+    return folders
 
 
 def ckpt_names(calls: list[Path]) -> list[str]:
@@ -124,13 +140,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--calls", nargs="+", type=Path, required=True, help="the calls' folders, in the order they ran")
     p.add_argument("--bench", type=Path, required=True, help="docs/bench/<card>_<date>_s<session>")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"))
+    p.add_argument("--root", type=Path, default=REPO, help="where kept.tar's results/ROBOT/NAME go (default the repository)")
     args = p.parse_args(argv)
     missing = [str(c) for c in args.calls if not c.is_dir()]
     if missing:
         p.error(f"no such call folder: {', '.join(missing)}")
     results = [data for c in args.calls if (data := joined_parts(c, "results.tar.gz")) is not None]
     if not results:
-        p.error("no results.tar.gz.partNN in any of --calls: were they pair.sh calls?")
+        p.error("no results.tar.gz.partNN in any of --calls: were they pair.sh or grid.sh calls?")
     members = [m for data in results for m in unpack(data, args.runs_dir, gz=True)]  # in call order: the latest wins
     for name in ckpt_names(args.calls):
         unpack(latest_with(args.calls, f"{name}.ckpt.tar"), args.runs_dir, gz=False)
@@ -141,10 +158,19 @@ def main(argv: list[str] | None = None) -> int:
             unpack((folder / "jax_cache.tar").read_bytes(), args.runs_dir, gz=False)
             print(f"XLA's cache in {args.runs_dir / 'jax_cache'}: carry \"runs/jax_cache\" to a fresh machine of this GPU kind")
             break
+    for folder in args.calls:
+        data = joined_parts(folder, "kept.tar")
+        if data is not None:
+            for kept in unpack_kept(data, args.root):
+                print(f"kept {kept} (resume: python -m swaqjax.experiments restore --kept {kept})")
     runs = sorted({m.split("/")[0] for m in members if m.endswith("/config.json")})
     if "gpu.txt" in members:
         args.bench.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(args.runs_dir / "gpu.txt", args.bench / "gpu.txt")
+    for k, folder in enumerate(args.calls, 1):
+        if (folder / "grid.log").is_file():
+            args.bench.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(folder / "grid.log", args.bench / f"grid_{k}.log")
     for name in runs:
         run_dir = args.runs_dir / name
         rows = M.read_metrics(run_dir / "metrics.jsonl")
