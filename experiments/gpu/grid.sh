@@ -23,7 +23,13 @@ ROBOT=${ROBOT:-g1}
 PY=${PYTHON:-python3}
 LOG="$OUT/grid.log"
 quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
-kept_finished() { $PY -c "import json, sys; sys.exit(0 if json.load(open(sys.argv[1])).get('finished') else 1)" "$1/kept.json" 2>/dev/null; }
+# kept_done DIR RUN_DIR: DIR holds RUN_DIR finished, at its latest checkpoint (no resume pack needed)
+kept_done() {
+  $PY -c "import json, pathlib, sys
+k = json.loads(pathlib.Path(sys.argv[1], 'kept.json').read_text())
+ck = [int(p.name) for p in pathlib.Path(sys.argv[2], 'checkpoints').glob('*') if p.name.isdigit()]
+sys.exit(0 if k.get('finished') and k.get('checkpoint', -1) >= max(ck, default=-1) else 1)" "$1" "$2" 2>/dev/null
+}
 marker=$(mktemp -p runs .grid_start.XXXX)
 $PY -m swaqjax.experiments run --robot "$ROBOT" --time-limit-min "${GRID_MIN:-8.3}" ${GRID_ARGS:-} 2>&1 | quiet | tee "$LOG"
 status=${PIPESTATUS[0]}
@@ -44,12 +50,12 @@ kept=(); total=0
 files_left=$(( 8 - $(ls "$OUT" | wc -l) )); bytes_left=$(( 63 * 1048576 - $(du -sb "$OUT" | cut -f1) ))
 for name in "${names[@]}"; do
   dir="results/$ROBOT/$name"
-  if kept_finished "$dir"; then
+  if kept_done "$dir" "runs/$name"; then
     echo "[grid.sh] $name: finished, kept by the grid" | tee -a "$LOG"
   else
     $PY -m swaqjax.experiments keep --run "runs/$name" --resumable --allow-unfinished 2>&1 | quiet | tail -2 | tee -a "$LOG"
   fi
-  [ -f "$dir/resume.tar.xz" ] || kept_finished "$dir" || { echo "[grid.sh] $name: no resume pack kept (see above): it stays on the machine" | tee -a "$LOG"; continue; }
+  [ -f "$dir/resume.tar.xz" ] || kept_done "$dir" "runs/$name" || { echo "[grid.sh] $name: no resume pack kept (see above): it stays on the machine" | tee -a "$LOG"; continue; }
   size=$(du -sb "$dir" | cut -f1)
   if [ $(( (total + size) / (15 * 1048576) + 1 )) -gt "$files_left" ] || [ $(( total + size + 1048576 )) -gt "$bytes_left" ]; then
     echo "[grid.sh] $name: its kept folder ($(( size / 1048576 )) MiB) does not fit what comes back: left on the machine" | tee -a "$LOG"
