@@ -88,6 +88,11 @@ def test_restore_needs_a_resume_pack_and_checks_what_it_unpacks(tmp_path):
     a, b = K.tar_dir(fake, kept / R.RESUME_FILE), K.tar_dir(fake, tmp_path / "b.tar.xz")
     assert a.read_bytes() == b.read_bytes()  # no owners or times in it
     (kept / R.KEPT_MANIFEST).write_text('{"run": "go1_swaq_s0", "checkpoint": 2, "resume": {"checkpoint": 2}}')
+    moved = kept / R.RESUME_FILE
+    moved.rename(tmp_path / "moved.tar.xz")  # a pack moved out of the tree says where it is
+    with pytest.raises(FileNotFoundError, match=r"kept resumable at 2.*restore_kept.sh COMMIT .*git log"):
+        K.restore_run(kept, tmp_path / "elsewhere")
+    (tmp_path / "moved.tar.xz").rename(moved)
     dest = K.restore_run(kept, tmp_path / "elsewhere", log=lambda s: None)
     assert [r["iteration"] for r in read_metrics(dest / R.METRICS_FILE)] == [0, 1]
     assert R.checkpoint_iterations(dest) == [2]

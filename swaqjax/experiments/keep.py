@@ -148,10 +148,15 @@ def restore_run(kept_dir: Path, runs_dir: Path = R.RUNS_DIR, force: bool = False
     kept_dir = Path(kept_dir)
     manifest = R.read_kept_manifest(kept_dir)
     pack = kept_dir / R.RESUME_FILE
-    if not manifest.get("resume") or not pack.is_file():
+    if not manifest.get("resume"):
         raise FileNotFoundError(f"{kept_dir} was kept without its checkpoint ({R.RESUME_FILE}): keep it again where "
                                 f"runs/{manifest.get('run', kept_dir.name)} is, with python -m swaqjax.experiments "
                                 "keep --resumable --run DIR")
+    if not pack.is_file():  # kept resumable, the pack moved out of the tree into git history
+        raise FileNotFoundError(f"{pack} is missing (kept resumable at {manifest['resume'].get('checkpoint')}; packs "
+                                f"leave the tree to keep it inside a device call's carry): bring it back with bash "
+                                f"experiments/gpu/restore_kept.sh COMMIT {kept_dir}, COMMIT from git log --oneline "
+                                f"-- {pack}")
     name, iteration = manifest["run"], int(manifest["resume"]["checkpoint"])
     dest = Path(runs_dir) / name
     have = R.checkpoint_iterations(dest) if dest.is_dir() else []
