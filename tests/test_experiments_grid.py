@@ -351,3 +351,30 @@ def test_real_run_kept_resumable_trains_further_on_another_machine(real, tmp_pat
     before = read_metrics(real.runs / "go1_mlp_s0" / R.METRICS_FILE)
     assert [r["iteration"] for r in rows] == [0, 1, 2] and rows[:2] == before
     assert R.checkpoint_iterations(tmp_path / "b" / "go1_mlp_s0")[-1] == 3
+
+
+def test_a_run_trained_beside_another_on_one_card_counts_its_share(tmp_path, monkeypatch):
+    """pair.sh trains two runs on one card: their iteration times are twice a run's alone, so the
+    grid's rate divides them by the processes the sessions recorded, and rows trained alone win."""
+    run = pretrain(tmp_path, "swaq", 0, 4)  # 0.25 s an iteration, as the fake writes it
+    R.append_session(run.run_dir, {"event": "start", "session": "a", "device": "cpu", "from_iteration": 0,
+                                   "processes_on_device": 2})
+    R.append_session(run.run_dir, {"event": "end", "session": "a", "to_iteration": 4, "wall_s": 1.0})
+    plan = plan_grid("go1", ["swaq"], [0], "smoke", ["iterations=10"], tmp_path)
+    assert G.measure_rates(plan, "cpu")["swaq"] == G.Rate(0.125, 0.0, "measured on a card shared by 2, / 2")
+    rows = read_metrics(run.run_dir / R.METRICS_FILE)
+    sessions = R.read_sessions(run.run_dir / R.SESSIONS_FILE)
+    alone, shared, n = R.alone_rows(rows, sessions)
+    assert (len(alone), len(shared), n) == (0, 4, 2)
+    # two more iterations alone (a session without the record: alone), which then set the rate
+    with MetricsWriter(run.run_dir / R.METRICS_FILE, resume_from=4) as w:
+        w.write([{"iteration": i, "time/iteration_s": 0.3} for i in (4, 5)])
+    R.append_session(run.run_dir, {"event": "start", "session": "b", "device": "cpu", "from_iteration": 4})
+    alone, shared, n = R.alone_rows(read_metrics(run.run_dir / R.METRICS_FILE), R.read_sessions(run.run_dir / R.SESSIONS_FILE))
+    assert [r["iteration"] for r in alone] == [4, 5] and len(shared) == 4
+    assert G.measure_rates(plan, "cpu")["swaq"].seconds_per_iteration == pytest.approx(0.3)
+    # the variable pair.sh sets, read and checked where train records a session
+    assert R.processes_on_device({}) == 1 and R.processes_on_device({R.SHARED_ENV: "2"}) == 2
+    for bad in ("0", "two"):
+        with pytest.raises(ValueError, match=f"{R.SHARED_ENV}='{bad}'"):
+            R.processes_on_device({R.SHARED_ENV: bad})

@@ -254,3 +254,17 @@ def test_a_run_stopped_at_its_own_shorter_iterations_is_listed_not_aggregated(tm
     assert REP.build_report(records, "g1")["methods"] == {}
     with pytest.raises(ValueError, match="iterations 0"):
         REP.build_report(records, "g1", iterations=0)
+
+
+def test_runs_trained_on_a_shared_card_are_named(tmp_path):
+    """A run whose sessions trained beside another on one card (pair.sh) has a longer training
+    time than alone: the Runs table and the note under the Table say so."""
+    results = tmp_path / "results"
+    d = write_kept(results, "swaq", 0, synthetic_rows(5.0, 0.5, 90.0))
+    R.append_session(d, {"event": "start", "session": "t", "device": CARD, "from_iteration": 60,
+                         "processes_on_device": 2})
+    report = REP.build_report(R.load_runs("g1", tmp_path / "runs", results), "g1", iterations=ITERATIONS)
+    assert report["runs"][0]["shared_card"] == 2
+    md = format_markdown(report)
+    assert "(part on a card shared by 2) | yes |" in md
+    assert "Some runs trained part of their iterations beside other runs on one card" in md

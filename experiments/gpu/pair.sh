@@ -25,6 +25,7 @@ ROBOT=${ROBOT:-g1}
 read -r -d "" -a entries <<< "${RUNS:?RUNS=\"NAME:SET,SET NAME2:...\"}"  # entries may stand on several lines
 n=${#entries[@]}
 export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
+export SWAQJAX_PROCESSES_ON_DEVICE=$n  # recorded in each run's sessions.jsonl: its iteration times are the card's share
 quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
 # restore_kept NAME: runs/NAME from results/ROBOT/NAME (experiments keep --resumable) unless it is here
 restore_kept() {

@@ -239,15 +239,20 @@ def _history(run: PlannedRun) -> tuple[list, list]:
 
 def measure_rates(plan: Sequence[PlannedRun], device: str) -> dict[str, Rate]:
     """A `Rate` per method of `plan`: measured from its runs' metrics (the median
-    `time/iteration_s` of each run's last 100 rows, averaged over runs; runs whose last
-    session was on `device` preferred), else guessed from the measured methods and the paper's
-    training-time ratios (`paper.train_time_ratio`; methods the paper lacks count as SWAQ)."""
+    `time/iteration_s` of each run's last 100 rows trained alone on their card, averaged over
+    runs; a run trained only beside others on one card (pair.sh) counts its time divided by
+    their number; runs whose last session was on `device` preferred), else guessed from the
+    measured methods and the paper's training-time ratios (`paper.train_time_ratio`; methods the
+    paper lacks count as SWAQ)."""
     measured: dict[str, Rate] = {}
     for method in dict.fromkeys(r.method for r in plan):
-        here, elsewhere, startup, other = [], [], [], None
+        here, elsewhere, startup, other, shared_by = [], [], [], None, 1
         for run in (r for r in plan if r.method == method):
             rows, sessions = _history(run)
-            rate = O.seconds_per_iteration(rows)
+            alone, shared, n = R.alone_rows(rows, sessions)
+            rate = O.seconds_per_iteration(alone)
+            if rate is None and O.seconds_per_iteration(shared) is not None:
+                rate, shared_by = O.seconds_per_iteration(shared) / n, max(shared_by, n)
             if rate is None:
                 continue
             devices = R.session_devices(sessions)
@@ -256,10 +261,11 @@ def measure_rates(plan: Sequence[PlannedRun], device: str) -> dict[str, Rate]:
             other = other or (last if last != device else None)
             startup += _session_startup(sessions, rows, device)
         boot = sum(startup) / len(startup) if startup else None
+        note = "" if shared_by == 1 else f" on a card shared by {shared_by}, / {shared_by}"
         if here:
-            measured[method] = Rate(sum(here) / len(here), boot, "measured")
+            measured[method] = Rate(sum(here) / len(here), boot, "measured" + note)
         elif elsewhere:
-            measured[method] = Rate(sum(elsewhere) / len(elsewhere), boot, f"measured on {other}")
+            measured[method] = Rate(sum(elsewhere) / len(elsewhere), boot, f"measured on {other}" + note)
     out = dict(measured)
     ratio = lambda m: P.train_time_ratio(m) or 1.0  # noqa: E731
     if measured:

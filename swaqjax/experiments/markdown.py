@@ -177,7 +177,11 @@ def orderings(report: dict) -> list[str]:
 
 
 def _together(entry: dict) -> str:
-    return f" ({entry['group_size']} seeds in one program)" if entry["group_size"] > 1 else ""
+    """" (3 seeds in one program)", " (part on a card shared by 2)" or ""."""
+    out = f" ({entry['group_size']} seeds in one program)" if entry["group_size"] > 1 else ""
+    if entry.get("shared_card", 1) > 1:
+        out += f" (part on a card shared by {entry['shared_card']})"
+    return out
 
 
 def _status(entry: dict, iterations: int) -> str:
@@ -265,6 +269,9 @@ def format_markdown(report: dict) -> str:
         *([] if not any(e["used"] and e["group_size"] > 1 for e in report["runs"]) else [
             "", "Some runs trained several seeds in one program: their training time is the whole group's "
                 "(the Runs table names them)."]),
+        *([] if not any(e["used"] and e.get("shared_card", 1) > 1 for e in report["runs"]) else [
+            "", "Some runs trained part of their iterations beside other runs on one card (pair.sh): those "
+                "iterations' wall time is the card's share, longer than alone (the Runs table names them)."]),
         "",
     ]
     if fig:

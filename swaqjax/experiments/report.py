@@ -69,7 +69,8 @@ def _run_entry(rec: R.RunRecord, used: bool, iterations: int) -> dict:
             "devices": rec.devices, "commits": _commits(rec), "outcomes": O.run_outcomes(rec.rows), "used": used,
             "commands": sorted({s["command"] for s in rec.sessions if s.get("event") == "start" and s.get("command")}),
             "group_size": max([len(s.get("group") or [rec.name]) for s in rec.sessions if s.get("event") == "start"],
-                              default=1)}
+                              default=1),
+            "shared_card": R.alone_rows(rec.rows, rec.sessions)[2]}
 
 
 def _complexity(robot: str, method: str, config: dict) -> dict:

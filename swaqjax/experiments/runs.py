@@ -11,11 +11,13 @@ Two places hold runs:
 
 `sessions.jsonl` (written around every training call, by the grid and by `python -m
 swaqjax.train`): a "start" line {"event": "start", "session", "time", "from_iteration", "device",
-"backend", "devices", "host", "commit", "command", "group"} and an "end" line {"event": "end",
+"backend", "devices", "host", "processes_on_device", "commit", "command", "group"} and an "end" line {"event": "end",
 "session", "time", "to_iteration", "wall_s", "status"} per session; a session killed from
 outside leaves only its start line; a fork's first line is {"event": "fork", "source",
 "iteration", "changed", "command"}. The card a run trained on is read from here (a run trained
-before train recorded sessions has none: "unknown").
+before train recorded sessions has none: "unknown"). `processes_on_device`: how many training
+processes shared the card (SHARED_ENV, which experiments/gpu/pair.sh sets; 1 where unset): the
+iteration times of a session on a shared card are not the method's (`alone_rows`).
 
 `load_runs` reads both places; for a run in both, the kept copy wins if it is finished or has
 trained at least as far, else the run directory (which has trained further since it was kept).
@@ -24,11 +26,13 @@ trained at least as far, else the run directory (which has trained further since
 from __future__ import annotations
 
 import json
+import math
+import os
 import platform
 import subprocess
 import time
 from pathlib import Path
-from typing import Any, Iterable, NamedTuple, Sequence
+from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 from swaqjax import metrics as M
 from swaqjax.checkpoint import CONFIG_FILE, Checkpointer, CheckpointError, read_config
@@ -42,6 +46,7 @@ KEPT_MANIFEST = "kept.json"
 RESUME_FILE = "resume.tar.xz"
 EVAL_FILE = "eval.json"
 UNKNOWN_DEVICE = "unknown"
+SHARED_ENV = "SWAQJAX_PROCESSES_ON_DEVICE"  # training processes on this card (pair.sh sets it)
 
 
 def run_name(robot: str, method: str, seed: int, tag: str = "") -> str:
@@ -79,13 +84,29 @@ def read_sessions(path: Path) -> list[dict]:
     return out
 
 
+def processes_on_device(environ: Mapping[str, str] | None = None) -> int:
+    """The training processes sharing this card, from SHARED_ENV (1 where unset); ValueError
+    for a value that is not a positive integer."""
+    raw = (os.environ if environ is None else environ).get(SHARED_ENV, "").strip()
+    if not raw:
+        return 1
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(f"{SHARED_ENV}={raw!r}: the number of training processes on this card, a positive integer "
+                         "(unset it for a run alone)")
+    return n
+
+
 def device_info() -> dict:
-    """The card this process trains on: {"device", "backend", "devices", "host"}."""
+    """The card this process trains on: {"device", "backend", "devices", "host", "processes_on_device"}."""
     import jax
 
     devs = jax.devices()
     return {"device": devs[0].device_kind, "backend": jax.default_backend(), "devices": len(devs),
-            "host": platform.node()}
+            "host": platform.node(), "processes_on_device": processes_on_device()}
 
 
 def git_commit() -> str | None:
@@ -119,6 +140,28 @@ def record_session_end(run_dir: Path, session: str, to_iteration: int, wall_s: f
     """The "end" line of a training call: where it stopped, its wall time [s] and how it ended."""
     append_session(run_dir, {"event": "end", "session": session, "to_iteration": to_iteration,
                              "wall_s": round(wall_s, 3), "status": status})
+
+
+def alone_rows(rows: Sequence[dict], sessions: Sequence[dict]) -> tuple[list[dict], list[dict], int]:
+    """(rows of iterations trained alone on their card, rows trained on a shared one, the most
+    processes that shared it): by the sessions' `processes_on_device` (absent: alone) over the
+    iterations each trained, from its `from_iteration` to its `to_iteration` (a session that
+    never ended: to the next session's start, or on)."""
+    spans = [s for s in session_spans(sessions) if s.get("from_iteration") is not None]
+    shared = []  # (first, end, processes) of the sessions on a shared card
+    for k, s in enumerate(spans):
+        end = s.get("to_iteration")
+        if end is None:
+            end = spans[k + 1]["from_iteration"] if k + 1 < len(spans) else math.inf
+        if int(s.get("processes_on_device") or 1) > 1:
+            shared.append((int(s["from_iteration"]), end, int(s["processes_on_device"])))
+
+    def sharing(it: int) -> int:
+        return max((n for a, b, n in shared if a <= it < b), default=1)
+
+    alone = [r for r in rows if sharing(r["iteration"]) == 1]
+    on_shared = [r for r in rows if sharing(r["iteration"]) > 1]
+    return alone, on_shared, max((sharing(r["iteration"]) for r in on_shared), default=1)
 
 
 def session_devices(sessions: Sequence[dict]) -> list[str]:
