@@ -11,6 +11,9 @@
 #   update_g1, update_go1 (only when PARTS names them) python -m swaqjax.bench update: the update alone under
 #                every ppo.recurrence / unroll / hoist / precision variant, checked against the default's params
 #   cudnn_check  (only when PARTS names it) experiments/cudnn_check.py: cuDNN's segmented LSTM against the scan
+#   train_scan_g1, train_scan_go1 (only when PARTS names them) python -m swaqjax.bench train under the plain
+#                scan (the update's default until the twenty-ninth session): against a default train row
+#                of the same card (seeds_* has one), what the fused, hoisted, unrolled update buys an iteration
 #   seeds_g1, seeds_go1   (only when PARTS names them) python -m swaqjax.bench train --impl jax warp --seeds 1 3:
 #                the aggregate of 3 seeds vmapped in one program against one run, per impl (MJX-JAX only
 #                when warp-lang is not on the machine)
@@ -18,7 +21,7 @@
 # JSON per part that ran (bench_all_g1.json, parity_g1.json, ...; a bench cut short keeps its
 # finished phases, `complete` false).
 #
-# Before it, warp-lang must be on the machine, unless PARTS holds only update_*, cudnn_check and seeds_*,
+# Before it, warp-lang must be on the machine, unless PARTS holds only update_*, cudnn_check, train_scan_* and seeds_*,
 # which run on MJX-JAX (PARTS="update_g1 cudnn_check seeds_g1" bash experiments/gpu/warp.sh, carry [".whl"]):
 # either unpacked into /tmp/site by
 # experiments/gpu/warp_parts.sh (two calls: `stash` carrying [".whl", ".wa"], then `install` carrying
@@ -37,7 +40,7 @@ t0=$(date +%s)
 WHL=${WARP_WHEEL:-/tmp/warp_lang-1.18.0-py3-none-manylinux_2_28_x86_64.whl}
 PARTS=${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}
 needs_warp=0  # update_*, cudnn_check and seeds_* run on MJX-JAX alone: without warp-lang they still run
-for p in $PARTS; do case $p in update_*|cudnn_check|seeds_*) ;; *) needs_warp=1 ;; esac; done
+for p in $PARTS; do case $p in update_*|cudnn_check|seeds_*|train_scan_*) ;; *) needs_warp=1 ;; esac; done
 if [ -f "$WHL" ]; then have_whl=1
 elif PYTHONPATH=/tmp/site python3 -c "import warp" 2>/dev/null; then have_whl=0  # warp_parts.sh install
 elif [ "$needs_warp" = 0 ]; then have_whl=none
@@ -97,6 +100,9 @@ for p in $PARTS; do
     contacts_g1|contacts_go1) r=${p#contacts_}
       part "$p" 150 python3 experiments/warp_contacts.py --robot "$r" --num-envs "${N_CONTACTS:-1024}" \
         --steps "${T_CONTACTS:-200}" --json "$OUT/contacts_$r.json" ;;
+    train_scan_g1|train_scan_go1) r=${p#train_scan_}
+      part "$p" 240 python3 -m swaqjax.bench train --robot "$r" --impl jax $BENCH \
+        --set ppo.recurrence=scan ppo.hoist_input=false ppo.scan_unroll=1 --json "$OUT/bench_train_scan_$r.json" ;;
     cudnn_check)
       part "$p" 300 python3 experiments/cudnn_check.py --out "$OUT/cudnn_check.json" ;;
     *) echo "[warp.sh] unknown part $p" | tee -a "$LOG" ;;
