@@ -187,8 +187,18 @@ def test_a_run_kept_on_another_machine_counts_as_finished(tmp_path):
     calls = []
     G.run_grid(plan, log=lambda *a: None, results_root=None, trainer=fake_trainer(calls))
     assert [c[0] for c in calls] == ["go1_swaq_s1"]
-    with pytest.raises(ValueError, match="is kept at iteration 3 .* bring its latest checkpoint back"):
-        plan_grid("go1", ["swaq"], [0], "smoke", ["iterations=5"], runs, results_root=results)
+    # to train it further here its checkpoint must be here: without it the run waits, named with how
+    # to bring it, and the grid trains the others
+    logs = []
+    plan = plan_grid("go1", ["swaq"], [0, 1], "smoke", ["iterations=5"], runs, results_root=results, log=logs.append)
+    assert [r.state for r in plan] == ["waiting", "resume"] and not plan[0].trainable and plan[0].left == 0
+    assert "is kept at iteration 3" in plan[0].waiting and "bring its latest checkpoint back" in plan[0].waiting
+    assert any(line.startswith("grid: go1_swaq_s0 waits (not trained here)") for line in logs)
+    assert "1 waiting (go1_swaq_s0 kept at 3, its checkpoint not here)" in G.summary_text(plan)
+    calls = []
+    G.run_grid(plan, log=logs.append, results_root=None, trainer=fake_trainer(calls))
+    assert [c[0] for c in calls] == ["go1_swaq_s1"]
+    assert logs[-1].startswith("grid: go1_swaq_s0 waits: ")
 
 
 def test_groups_for_several_seeds_in_one_program(tmp_path):

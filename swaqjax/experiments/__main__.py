@@ -92,7 +92,8 @@ def _run(args: argparse.Namespace, argv: Sequence[str], log) -> int:
 
         rates = G.measure_rates(plan, jax.devices()[0].device_kind)
         for r in plan:
-            log(f"  {r.name:<32} {r.state:<8} {r.done or 0:>6}/{r.cfg.iterations}")
+            at = r.kept if r.state == "waiting" else (r.done or 0)
+            log(f"  {r.name:<32} {r.state:<8} {at:>6}/{r.cfg.iterations}" + (" (kept elsewhere)" if r.state == "waiting" else ""))
         log(f"grid: {G.summary_text(plan)}; {G.eta_text(plan, rates, args.seeds_together)}")
         return 0
     limit = None if args.time_limit_min is None else 60.0 * args.time_limit_min

@@ -53,19 +53,28 @@ class PlannedRun:
     done: int | None  # latest checkpointed iteration in run_dir; None: no checkpoint
     kept: int | None = None  # the checkpoint its kept folder holds; None: not kept
     kept_dir: Path | None = None  # its kept folder (results/<robot>/<name>)
+    waiting: str | None = None  # why it cannot train here: kept further than this machine has its checkpoint
 
     @property
     def state(self) -> str:
-        """"finished" (trained, here or in a kept folder, to `iterations`), "resume" (a checkpoint
-        short of it) or "new" (no checkpoint)."""
+        """"finished" (trained, here or in a kept folder, to `iterations`), "waiting" (kept further
+        than here, its checkpoint not on this machine: `waiting` says how to bring it), "resume" (a
+        checkpoint short of `iterations`) or "new" (no checkpoint)."""
         if max(self.done or 0, self.kept or 0) >= self.cfg.iterations:
             return "finished"
+        if self.waiting:
+            return "waiting"
         return "new" if self.done is None else "resume"
+
+    @property
+    def trainable(self) -> bool:
+        """Whether the grid trains it on this machine ("new" or "resume")."""
+        return self.state in ("new", "resume")
 
     @property
     def left(self) -> int:
         """Iterations still to train."""
-        return 0 if self.state == "finished" else self.cfg.iterations - (self.done or 0)
+        return self.cfg.iterations - (self.done or 0) if self.trainable else 0
 
     def refreshed(self) -> "PlannedRun":
         """The same run with its latest checkpoint read again."""
@@ -141,10 +150,11 @@ def plan_grid(robot: str, methods: Sequence[str], seeds: Sequence[int], preset: 
               results_root: Path | None = R.RESULTS_DIR, log: Any = print) -> list[PlannedRun]:
     """The grid's runs in training order (module docstring); a run kept finished in
     `results_root` (trained on another machine) counts as finished, and one kept resumable
-    (`keep --resumable`) further than `runs_dir` holds it is restored there first (logged).
-    ValueError for an unknown method or robot, a bad override, repeated seeds, an existing (or
-    kept) run trained with other settings, or a kept run to train further whose checkpoint is
-    neither kept nor in `runs_dir`."""
+    (`keep --resumable`) further than `runs_dir` holds it is restored there first (logged). A
+    run kept further than `runs_dir` holds it without its checkpoint (kept without `--resumable`,
+    or its pack moved out of the tree) is "waiting": logged with how to bring the checkpoint, not
+    trained, the other runs go on. ValueError for an unknown method or robot, a bad override,
+    repeated seeds, or an existing (or kept) run trained with other settings."""
     if not seeds:
         raise ValueError("--seeds: give at least one seed")
     if len(set(seeds)) != len(seeds):
@@ -163,7 +173,11 @@ def plan_grid(robot: str, methods: Sequence[str], seeds: Sequence[int], preset: 
             if kept_dir is not None:
                 _check_saved(run, kept_dir)
                 if run.state != "finished" and (run.done or 0) < kept:
-                    run = _restored(run, kept_dir, kept, log)
+                    try:
+                        run = _restored(run, kept_dir, kept, log)
+                    except (ValueError, FileNotFoundError) as e:
+                        run = dataclasses.replace(run, waiting=str(e))
+                        log(f"grid: {name} waits (not trained here): {e}")
             plan.append(run)
     return plan
 
@@ -173,7 +187,7 @@ def group_runs(runs: Sequence[PlannedRun], seeds_in_one_program: bool = False) -
     with several seeds in one program, the runs of one method that start from the same iteration."""
     together = seeds_in_one_program
     groups: list[list[PlannedRun]] = []
-    for run in (r for r in runs if r.state != "finished"):
+    for run in (r for r in runs if r.trainable):
         last = groups[-1][-1] if groups else None
         if together and last is not None and last.method == run.method and last.done == run.done:
             groups[-1].append(run)
@@ -282,7 +296,7 @@ def estimate(runs: Sequence[PlannedRun], rates: dict[str, Rate],
     """(seconds to train the unfinished `runs` at `rates`, including their start-ups where
     measured; None if no method has a rate yet) and the methods whose rate is guessed. With
     `seeds_in_one_program` a group counts once: its runs' rows record the group's iteration time."""
-    pending = [r for r in runs if r.state != "finished"]
+    pending = [r for r in runs if r.trainable]
     if not pending:
         return 0.0, []
     if not rates:
@@ -299,7 +313,7 @@ def eta_text(runs: Sequence[PlannedRun], rates: dict[str, Rate], seeds_in_one_pr
     seconds, _ = estimate(runs, rates, seeds_in_one_program)
     if seconds is None:
         return "grid ETA after the first run has trained (no rate measured yet)"
-    methods = dict.fromkeys(r.method for r in runs if r.state != "finished")
+    methods = dict.fromkeys(r.method for r in runs if r.trainable)
     parts = [f"{m} {rates[m].seconds_per_iteration:.3g} s/it {rates[m].how}" for m in methods]
     return f"grid ETA {format_hms(seconds)}" + (f" ({'; '.join(parts)})" if parts else "")
 
@@ -319,14 +333,20 @@ class GridResult(NamedTuple):
 
 
 def summary_text(plan: Sequence[PlannedRun]) -> str:
-    """"3 finished, 1 to resume (g1_swaq_s2 at 1200/6000), 4 to start"."""
+    """"3 finished, 1 to resume (g1_swaq_s2 at 1200/6000), 4 to start[, 1 waiting (g1_dwaq_s0 kept
+    at 500 elsewhere)]"."""
     fin = [r for r in plan if r.state == "finished"]
     res = [r for r in plan if r.state == "resume"]
     new = [r for r in plan if r.state == "new"]
+    wait = [r for r in plan if r.state == "waiting"]
     text = f"{len(fin)} finished, {len(res)} to resume"
     if res:
         text += " (" + ", ".join(f"{r.name} at {r.done}/{r.cfg.iterations}" for r in res) + ")"
-    return text + f", {len(new)} to start"
+    text += f", {len(new)} to start"
+    if wait:
+        text += f", {len(wait)} waiting (" + ", ".join(f"{r.name} kept at {r.kept}, its checkpoint not here"
+                                                      for r in wait) + ")"
+    return text
 
 
 def _sessions_start(group: Sequence[PlannedRun], session: str, info: dict, commit: str | None, command: str) -> None:
@@ -430,11 +450,13 @@ def run_grid(plan: Sequence[PlannedRun], time_limit_s: float | None = None, log:
         after = _keep_finished(_sessions_end(group, session, time.monotonic() - t0, status), results_root, log)
         plan = [next((a for a in after if a.name == r.name), r) for r in plan]
         rates = measure_rates(plan, info["device"])
-        if any(r.state != "finished" for r in after) and status != "diverged":
+        if any(r.trainable for r in after) and status != "diverged":
             stopped = f"time limit of {format_hms(time_limit_s)} reached" if time_limit_s is not None else "stopped early"
             break
-    todo = [r for r in plan if r.state != "finished" and r.name not in failed]
+    todo = [r for r in plan if r.trainable and r.name not in failed]
     log(f"\ngrid: {summary_text(plan)}" + (f"; {len(failed)} failed: {', '.join(failed)}" if failed else ""))
     if todo:
         log(f"grid: {stopped or 'stopped'}; every run is resumable: continue with: {command or 'the same command'}")
+    for r in (r for r in plan if r.state == "waiting"):
+        log(f"grid: {r.name} waits: {r.waiting}")
     return GridResult(plan, failed, stopped if todo else None)
