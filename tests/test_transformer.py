@@ -144,3 +144,24 @@ def test_policy_gradient_reaches_every_parameter(setup):
     g = jax.grad(loss)(params)
     for path, leaf in jax.tree_util.tree_leaves_with_path(g):
         assert float(jnp.abs(leaf).max()) > 0, jax.tree_util.keystr(path)
+
+
+def test_the_last_block_on_the_last_token_alone_is_the_same_actor(setup):
+    """The default computes only the last token's row of the last block (its keys and values from
+    every token): the same mean, features and gradients as running every row, the same params."""
+    actor, params, obs, resets = setup
+    full = actor.clone(last_block_last_token=False)
+    assert actor.last_block_last_token
+    carry = actor.initialize_carry(B)
+    _, a = actor.apply(params, carry, obs, resets)
+    _, b = full.apply(params, carry, obs, resets)
+    np.testing.assert_allclose(a.mean, b.mean, atol=1e-6)
+    jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, atol=1e-6), a.features, b.features)
+
+    def loss(p, module):
+        return jnp.sum(module.apply(p, carry, obs, resets)[1].mean ** 2)
+
+    ga, gb = jax.grad(loss)(params, actor), jax.grad(loss)(params, full)
+    jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, atol=1e-5), ga, gb)
+    last = ga["params"][f"block_{LAYERS - 1}"]
+    assert float(jnp.abs(last["fc_1"]["kernel"]).max()) > 0  # the pruned block still learns

@@ -46,32 +46,37 @@ def attention_mask(length: jax.Array, size: int) -> jax.Array:
 
 
 class CausalSelfAttention(nn.Module):
-    """x [..., H, d], mask [..., H, H] -> [..., H, d]; `heads` heads of d / heads dims."""
+    """x [..., H, d], mask [..., H, H] -> [..., Q, d]; `heads` heads of d / heads dims. Q = H, or
+    1 with `last_only` (the last token's query alone: what the action reads of the last block)."""
 
     heads: int
 
     @nn.compact
-    def __call__(self, x: jax.Array, mask: jax.Array) -> jax.Array:
+    def __call__(self, x: jax.Array, mask: jax.Array, last_only: bool = False) -> jax.Array:
         *lead, size, dim = x.shape
         hd = dim // self.heads
         q, k, v = jnp.split(TorchDense(3 * dim, name="qkv")(x), 3, axis=-1)
         q, k, v = (y.reshape(*lead, size, self.heads, hd) for y in (q, k, v))
+        if last_only:
+            q, mask = q[..., -1:, :, :], mask[..., -1:, :]
         logits = jnp.einsum("...qhc,...khc->...hqk", q, k) / math.sqrt(hd)
         logits = jnp.where(mask[..., None, :, :], logits, MASKED)
         weights = jax.nn.softmax(logits, axis=-1)
-        out = jnp.einsum("...hqk,...khc->...qhc", weights, v).reshape(*lead, size, dim)
+        out = jnp.einsum("...hqk,...khc->...qhc", weights, v).reshape(*lead, q.shape[-3], dim)
         return TorchDense(dim, name="proj")(out)
 
 
 class Block(nn.Module):
-    """One pre-norm Transformer block: x [..., H, d] -> [..., H, d]."""
+    """One pre-norm Transformer block: x [..., H, d] -> [..., H, d], or [..., 1, d] (the last
+    token's row alone) with `last_only`: the keys and values still come from every token."""
 
     heads: int
     mlp: int
 
     @nn.compact
-    def __call__(self, x: jax.Array, mask: jax.Array) -> jax.Array:
-        x = x + CausalSelfAttention(self.heads, name="attn")(nn.LayerNorm(epsilon=1e-5, name="norm_1")(x), mask)
+    def __call__(self, x: jax.Array, mask: jax.Array, last_only: bool = False) -> jax.Array:
+        attn = CausalSelfAttention(self.heads, name="attn")(nn.LayerNorm(epsilon=1e-5, name="norm_1")(x), mask, last_only)
+        x = (x[..., -1:, :] if last_only else x) + attn
         y = nn.LayerNorm(epsilon=1e-5, name="norm_2")(x)
         y = TorchDense(x.shape[-1], name="fc_2")(nn.gelu(TorchDense(self.mlp, name="fc_1")(y)))
         return x + y
@@ -94,6 +99,10 @@ class TransformerActor(nn.Module):
     mlp: int = 256
     head_sizes: Sequence[int] = (128,)
     init_log_std: float = 0.0
+    # the last block computes the last token's row only (the action reads nothing else of it):
+    # the same action, ~19 % fewer multiply-accumulates than `macs_per_step` counts (the paper's
+    # count: every token through every block); False runs every row (tests hold the two equal)
+    last_block_last_token: bool = True
 
     @nn.compact
     def __call__(
@@ -109,7 +118,8 @@ class TransformerActor(nn.Module):
         x = TorchDense(self.dim, name="embed")(windows) + pos
         mask = attention_mask(lengths, self.context)
         for i in range(self.layers):
-            x = Block(self.heads, self.mlp, name=f"block_{i}")(x, mask)
+            last = self.last_block_last_token and i == self.layers - 1
+            x = Block(self.heads, self.mlp, name=f"block_{i}")(x, mask, last)
         token = nn.LayerNorm(epsilon=1e-5, name="final_norm")(x[..., -1, :])
         features, y = {"token": token}, token
         for i, size in enumerate(self.head_sizes):
