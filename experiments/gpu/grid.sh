@@ -22,7 +22,7 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>
 ROBOT=${ROBOT:-g1}
 PY=${PYTHON:-python3}
 LOG="$OUT/grid.log"
-quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"  # quiet, send_results
 # kept_done DIR RUN_DIR: DIR holds RUN_DIR finished, at its latest checkpoint (no resume pack needed)
 kept_done() {
   $PY -c "import json, pathlib, sys
@@ -41,11 +41,7 @@ done
 rm -f "$marker"
 echo "[grid.sh] grid exit $status; runs trained this call: ${names[*]:-none}" | tee -a "$LOG"
 [ ${#names[@]} = 0 ] && exit "$status"
-small=""
-for name in "${names[@]}"; do
-  small="$small $(cd runs && ls -d "$name"/config.json "$name"/metrics.jsonl "$name"/sessions.jsonl "$name"/*.png 2>/dev/null | tr '\n' ' ')"
-done
-tar czf - -C runs gpu.txt $small | split -b 15m -d - "$OUT/results.tar.gz.part"
+send_results "${names[@]}"
 kept=(); total=0
 files_left=$(( 8 - $(ls "$OUT" | wc -l) )); bytes_left=$(( 63 * 1048576 - $(du -sb "$OUT" | cut -f1) ))
 for name in "${names[@]}"; do

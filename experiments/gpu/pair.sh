@@ -26,7 +26,7 @@ read -r -d "" -a entries <<< "${RUNS:?RUNS=\"NAME:SET,SET NAME2:...\"}"  # entri
 n=${#entries[@]}
 export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
 export SWAQJAX_PROCESSES_ON_DEVICE=$n  # recorded in each run's sessions.jsonl: its iteration times are the card's share
-quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"  # quiet, send_results
 # restore_kept NAME: runs/NAME from results/ROBOT/NAME (experiments keep --resumable) unless it is here
 restore_kept() {
   if [ ! -d "runs/$1/checkpoints" ] && [ -f "results/$ROBOT/$1/resume.tar.xz" ]; then
@@ -58,12 +58,8 @@ kill $copier 2>/dev/null
 # files (config, metrics, plots, logs) gzipped in results.tar.gz.partNN, then the latest checkpoint of
 # each run in the order of CKPT (default: RUNS' order) while the bound allows; a checkpoint that does
 # not fit stays on the machine (a call within 30 s resumes it there) and the log says so.
-small=""
-for name in "${names[@]}"; do
-  rm -f "$OUT/$name.metrics.jsonl" "$OUT/$name.config.json"  # in the tar below
-  small="$small $(cd runs && ls -d "$name"/*.json "$name"/*.jsonl "$name"/*.png "$name".train.log 2>/dev/null | tr '\n' ' ')"
-done
-tar czf - -C runs gpu.txt $small | split -b 15m -d - "$OUT/results.tar.gz.part"
+for name in "${names[@]}"; do rm -f "$OUT/$name.metrics.jsonl" "$OUT/$name.config.json"; done  # in the tar below
+send_results "${names[@]}"
 for name in ${CKPT:-${names[@]}}; do
   latest=$(ls "runs/$name/checkpoints" 2>/dev/null | grep -E '^[0-9]+$' | sort -n | tail -1)
   [ -z "$latest" ] && continue

@@ -39,7 +39,7 @@ set -u
 t0=$(date +%s)
 WHL=${WARP_WHEEL:-/tmp/warp_lang-1.18.0-py3-none-manylinux_2_28_x86_64.whl}
 PARTS=${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}
-needs_warp=0  # update_*, cudnn_check and seeds_* run on MJX-JAX alone: without warp-lang they still run
+needs_warp=0  # update_*, cudnn_check, seeds_* and train_scan_* run on MJX-JAX alone: without warp-lang they still run
 for p in $PARTS; do case $p in update_*|cudnn_check|seeds_*|train_scan_*) ;; *) needs_warp=1 ;; esac; done
 if [ -f "$WHL" ]; then have_whl=1
 elif PYTHONPATH=/tmp/site python3 -c "import warp" 2>/dev/null; then have_whl=0  # warp_parts.sh install
@@ -67,7 +67,7 @@ export WARP_CACHE_PATH=${WARP_CACHE_PATH:-$PWD/runs/warp_cache}
 LIMIT_S=${LIMIT_S:-510}
 N_BENCH=${N_BENCH:-4096}
 BENCH="--num-envs $N_BENCH --steps 50 --iterations 3 --reps 2 --no-split ${BENCH_ARGS:-}"
-quiet() { grep --line-buffered -v -E '^Failed to import (mujoco_)?warp:'; }
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"  # quiet
 
 # run NAME MAX_S CMD...: the part's output goes to warp.log; it gets MAX_S seconds or what is left
 part() {

@@ -265,10 +265,11 @@ def measure_rates(plan: Sequence[PlannedRun], device: str) -> dict[str, Rate]:
             rows, sessions = _history(run)
             alone, shared, n = R.alone_rows(rows, sessions)
             rate = O.seconds_per_iteration(alone)
-            if rate is None and O.seconds_per_iteration(shared) is not None:
-                rate, shared_by = O.seconds_per_iteration(shared) / n, max(shared_by, n)
             if rate is None:
-                continue
+                rate = O.seconds_per_iteration(shared)
+                if rate is None:
+                    continue
+                rate, shared_by = rate / n, max(shared_by, n)
             devices = R.session_devices(sessions)
             last = devices[-1] if devices else R.UNKNOWN_DEVICE
             (here if last == device else elsewhere).append(rate)

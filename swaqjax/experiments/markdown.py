@@ -142,7 +142,7 @@ def differences(report: dict) -> list[str]:
                    "(their rows, claims and curves are empty).")
     for d in report["protocol"]["differences"]:
         out.append(f"**Protocols differ:** {d['run']} differs from {d['reference']} in {', '.join(d['fields'])}.")
-    short = [e["name"] for e in report["runs"] if e["finished"] and not e.get("complete", True) and not e["used"]]
+    short = [e["name"] for e in report["runs"] if e["finished"] and not e["complete"] and not e["used"]]
     if short:
         out.append(f"Stopped short of the protocol's {report['iterations']} iterations at their own count, so listed "
                    f"under Runs but not in the Table: {', '.join(short)}.")
@@ -179,14 +179,14 @@ def orderings(report: dict) -> list[str]:
 def _together(entry: dict) -> str:
     """" (3 seeds in one program)", " (part on a card shared by 2)" or ""."""
     out = f" ({entry['group_size']} seeds in one program)" if entry["group_size"] > 1 else ""
-    if entry.get("shared_card", 1) > 1:
+    if entry["shared_card"] > 1:
         out += f" (part on a card shared by {entry['shared_card']})"
     return out
 
 
 def _status(entry: dict, iterations: int) -> str:
     """"finished", "stopped at its own 500 (of the protocol's 6000)" or "unfinished (290/500)"."""
-    if entry.get("complete", entry["finished"]):
+    if entry["complete"]:
         return "finished"
     if entry["finished"]:
         return f"stopped at its own {entry['iterations']} (of the protocol's {iterations})"
@@ -199,7 +199,7 @@ def runs_table(report: dict, key: str = "runs") -> list[str]:
              "training time | in the Table |", "|" + "---|" * 11]
     for e in report.get(key, []):
         o = e["outcomes"]
-        status = _status(e, report.get("iterations", P.PAPER_ITERATIONS))
+        status = _status(e, report["iterations"])
         lines.append(f"| {e['name']} | {status} | {e['rows']} | {', '.join(map(_short_device, e['devices']))} | "
                      f"{e['source']} | {_num(o['peak_level'], '.3f')} | {_num(o['vx_error_last100'], '.3f')} | "
                      f"{_num(o['return_last100'], '.3g')} | {_num(o['tracking_last100'], '.3g')} | "
@@ -244,7 +244,7 @@ def format_markdown(report: dict) -> str:
         f"# {robot}: the paper's experiments on our runs",
         "",
         f"Made by `python -m swaqjax.experiments report --robot {report['robot']}` on {report['generated']} from "
-        f"{len(used)} run(s) {'' if report['include_partial'] else 'trained to ' + str(report.get('iterations', P.PAPER_ITERATIONS)) + ' iterations '}"
+        f"{len(used)} run(s) {'' if report['include_partial'] else 'trained to ' + str(report['iterations']) + ' iterations '}"
         f"of {len(report['runs'])} found "
         f"(`{report['sources']['runs_dir']}/`, `{report['sources']['results']}/`). Protocol: "
         f"{report['protocol']['name'] or DASH}. Every number is a mean ± 95 % confidence interval over seeds "
@@ -269,7 +269,7 @@ def format_markdown(report: dict) -> str:
         *([] if not any(e["used"] and e["group_size"] > 1 for e in report["runs"]) else [
             "", "Some runs trained several seeds in one program: their training time is the whole group's "
                 "(the Runs table names them)."]),
-        *([] if not any(e["used"] and e.get("shared_card", 1) > 1 for e in report["runs"]) else [
+        *([] if not any(e["used"] and e["shared_card"] > 1 for e in report["runs"]) else [
             "", "Some runs trained part of their iterations beside other runs on one card (pair.sh): those "
                 "iterations' wall time is the card's share, longer than alone (the Runs table names them)."]),
         "",

@@ -156,12 +156,12 @@ def alone_rows(rows: Sequence[dict], sessions: Sequence[dict]) -> tuple[list[dic
         if int(s.get("processes_on_device") or 1) > 1:
             shared.append((int(s["from_iteration"]), end, int(s["processes_on_device"])))
 
-    def sharing(it: int) -> int:
-        return max((n for a, b, n in shared if a <= it < b), default=1)
-
-    alone = [r for r in rows if sharing(r["iteration"]) == 1]
-    on_shared = [r for r in rows if sharing(r["iteration"]) > 1]
-    return alone, on_shared, max((sharing(r["iteration"]) for r in on_shared), default=1)
+    alone, on_shared, most = [], [], 1
+    for r in rows:
+        n = max((n for a, b, n in shared if a <= r["iteration"] < b), default=1)
+        (alone if n == 1 else on_shared).append(r)
+        most = max(most, n)
+    return alone, on_shared, most
 
 
 def session_devices(sessions: Sequence[dict]) -> list[str]:
