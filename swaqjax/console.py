@@ -17,9 +17,11 @@ from swaqjax import seeds as S
 from swaqjax.checkpoint import Checkpointer
 
 RUNS_DIR = Path("runs")
-# the measured GPU reference (docs/RESULTS.md, third session): SWAQ, the paper protocol on one H100,
-# per robot: (transitions/s, minutes for 6000 iterations)
-H100_REFERENCE = {"go1": (215_000, 46), "g1": (131_000, 74)}
+# the measured GPU reference: SWAQ, the paper protocol on one H100 at solver 2 / 4, per robot:
+# (transitions/s, minutes for 6000 iterations); docs/RESULTS.md, the twenty-sixth (Go1) and
+# twenty-third (G1) sessions, trained under the update's plain scan (its default since, 9 % faster
+# an iteration on an H200, thirtieth session, is not yet measured on an H100)
+H100_REFERENCE = {"go1": (290_000, 34), "g1": (160_000, 61)}
 # below this batch, per-call overhead dominates a CPU's rate: no extrapolation to the paper's batch
 MIN_BATCH_TO_EXTRAPOLATE = 4096
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"

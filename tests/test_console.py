@@ -47,9 +47,9 @@ def test_first_timing_is_measured_from_the_first_iterations():
                                 backend="cpu")
     assert "one iteration takes 98.30 s (1,000 transitions/s)" in text
     assert "5999 iterations left need ~163:48:46" in text and "compiled in 70 s" in text
-    assert "H100" in text and "~215k transitions/s in 46 min" in text and "Ctrl-C" in text
+    assert "H100" in text and "~290k transitions/s in 34 min" in text and "Ctrl-C" in text
     g1 = console.first_timing(C.preset("g1"), 98.304, 70.0, 5999, "cpu")
-    assert "g1's paper protocol at ~131k transitions/s in 74 min" in g1  # each robot its own measured rate
+    assert "g1's paper protocol at ~160k transitions/s in 61 min" in g1  # each robot its own measured rate
     small = console.first_timing(C.preset("go1", name="smoke"), 0.5, 60.0, 2, "cpu")
     assert "would need" not in small  # no extrapolation from a batch of 64
     assert "H100" not in console.first_timing(cfg, 0.46, 40.0, 10, "gpu")
