@@ -15,7 +15,7 @@ and checked against the geometry it belongs to, as `mj_step` left it (the contac
   or stepping into the terrain cannot reach.
 
 `--sphere-feet` replaces each foot capsule of the robot by two spheres of its radius at the ends of
-its segment (the first keeps the capsule's name and contact sensor), to ask whether a failure is
+its segment (`env.physics.sphere_feet`, `swaqjax.robots.collision.sphere_feet`), to ask whether a failure is
 the capsule path's or the heightfield collider's (MuJoCo Warp sends both through the same
 convex GJK/EPA per heightfield prism). Only the last of a control step's physics substeps is
 checked unless `--all-substeps`: then each control step's substeps are run again one at a time from
@@ -46,34 +46,6 @@ import warp_parity as W  # noqa: E402
 from swaqjax.config import TERRAIN_TYPES  # noqa: E402
 
 SHOW = 10  # failed contacts printed
-
-
-def sphere_feet(spec: mujoco.MjSpec, robot) -> mujoco.MjSpec:
-    """`spec` with each capsule of `robot.feet_geoms` replaced by two spheres (its radius) at the
-    ends of its segment: the first keeps the capsule's name, the second is named `<name>_b`."""
-    for name in (g for foot in robot.feet_geoms for g in foot):
-        g = spec.geom(name)
-        if g.type != mujoco.mjtGeom.mjGEOM_CAPSULE:
-            raise ValueError(f"--sphere-feet: {robot.name}'s foot geom {name!r} is not a capsule")
-        radius, half = float(g.size[0]), float(g.size[1])
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, np.asarray(g.quat, np.float64))
-        axis, centre = rot.reshape(3, 3)[:, 2], np.asarray(g.pos, np.float64)  # a capsule lies along its z
-        g.parent.add_geom(name=name + "_b", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0],
-                          pos=list(centre + half * axis), contype=g.contype, conaffinity=g.conaffinity,
-                          condim=g.condim, group=g.group, friction=list(g.friction), solref=list(g.solref),
-                          priority=g.priority)
-        g.type, g.size, g.pos, g.quat = mujoco.mjtGeom.mjGEOM_SPHERE, [radius, 0, 0], list(centre - half * axis), [1, 0, 0, 0]
-    return spec
-
-
-def use_sphere_feet() -> None:
-    """Every env this process builds gets `sphere_feet` (the env compiles its scene from
-    `swaqjax.env.model.load_spec`)."""
-    import swaqjax.env.model as model
-
-    load = model.load_spec
-    model.load_spec = lambda robot: sphere_feet(load(robot), robot)
 
 
 def check(contacts: dict[str, np.ndarray], geom_xpos: np.ndarray, rbound: np.ndarray, reach: float) -> np.ndarray:
@@ -175,7 +147,7 @@ def main(argv=None) -> int:
     if not W.warp_ready():
         return 2
     if args.sphere_feet:
-        use_sphere_feet()
+        args.set = [*args.set, "env.physics.sphere_feet=true"]
     r = scan(args)
     print(f"[contacts] {r['failed_contacts']} of {r['contacts']} contacts implausible, in {r['failed_env_steps']} of "
           f"{r['env_steps']} env-steps ({r['failed_per_env_step']:.2e} per env-step); blown-up env-steps: "

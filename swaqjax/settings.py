@@ -238,6 +238,13 @@ class PhysicsConfig:
     # not only the feet: a leg cannot pass through a riser. More contact pairs, a slower step; it
     # changes the MJX data's shapes, so a fork cannot switch it
     leg_collisions: bool = False
+    # each capsule among the feet's collision geoms becomes two spheres of its radius at its ends
+    # (swaqjax.robots.collision.sphere_feet; the G1: its soles' four corners, where its URDF has
+    # four 5 mm contact spheres). MJX-JAX's heightfield collider tests a G1 sole capsule (bounding
+    # radius 9 cm) against the 50 prisms of a 5 x 5 cell subgrid, a 1 cm sphere against 8: on a CPU
+    # the G1's physics step takes 0.18x the time (docs/PERFORMANCE.md, thirtieth session). Twice
+    # the contact slots; it changes the MJX data's shapes, so a fork cannot switch it
+    sphere_feet: bool = False
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them
     nconmax: int = 0  # contact slots
     njmax: int = 0  # constraint rows

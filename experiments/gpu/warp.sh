@@ -14,6 +14,9 @@
 #   train_scan_g1, train_scan_go1 (only when PARTS names them) python -m swaqjax.bench train under the plain
 #                scan (the update's default until the twenty-ninth session): against a default train row
 #                of the same card (seeds_* has one), what the fused, hoisted, unrolled update buys an iteration
+#   feet_g1      (only when PARTS names it) experiments/foot_collision_cost.py (the step and its collision stage),
+#                then bench ceiling and bench train of the G1 with its sole capsules and with
+#                env.physics.sphere_feet (each capsule two spheres), one after the other on the same card
 #   seeds_g1, seeds_go1   (only when PARTS names them) python -m swaqjax.bench train --impl jax warp --seeds 1 3:
 #                the aggregate of 3 seeds vmapped in one program against one run, per impl (MJX-JAX only
 #                when warp-lang is not on the machine)
@@ -21,7 +24,7 @@
 # JSON per part that ran (bench_all_g1.json, parity_g1.json, ...; a bench cut short keeps its
 # finished phases, `complete` false).
 #
-# Before it, warp-lang must be on the machine, unless PARTS holds only update_*, cudnn_check, train_scan_* and seeds_*,
+# Before it, warp-lang must be on the machine, unless PARTS holds only update_*, cudnn_check, train_scan_*, feet_g1 and seeds_*,
 # which run on MJX-JAX (PARTS="update_g1 cudnn_check seeds_g1" bash experiments/gpu/warp.sh, carry [".whl"]):
 # either unpacked into /tmp/site by
 # experiments/gpu/warp_parts.sh (two calls: `stash` carrying [".whl", ".wa"], then `install` carrying
@@ -39,8 +42,8 @@ set -u
 t0=$(date +%s)
 WHL=${WARP_WHEEL:-/tmp/warp_lang-1.18.0-py3-none-manylinux_2_28_x86_64.whl}
 PARTS=${PARTS:-bench_g1 parity_g1 bench_go1 capacity_g1 capacity_go1 parity_go1}
-needs_warp=0  # update_*, cudnn_check, seeds_* and train_scan_* run on MJX-JAX alone: without warp-lang they still run
-for p in $PARTS; do case $p in update_*|cudnn_check|seeds_*|train_scan_*) ;; *) needs_warp=1 ;; esac; done
+needs_warp=0  # update_*, cudnn_check, seeds_*, train_scan_* and feet_* run on MJX-JAX alone: without warp-lang they still run
+for p in $PARTS; do case $p in update_*|cudnn_check|seeds_*|train_scan_*|feet_*) ;; *) needs_warp=1 ;; esac; done
 if [ -f "$WHL" ]; then have_whl=1
 elif PYTHONPATH=/tmp/site python3 -c "import warp" 2>/dev/null; then have_whl=0  # warp_parts.sh install
 elif [ "$needs_warp" = 0 ]; then have_whl=none
@@ -103,6 +106,14 @@ for p in $PARTS; do
     train_scan_g1|train_scan_go1) r=${p#train_scan_}
       part "$p" 240 python3 -m swaqjax.bench train --robot "$r" --impl jax $BENCH \
         --set ppo.recurrence=scan ppo.hoist_input=false ppo.scan_unroll=1 --json "$OUT/bench_train_scan_$r.json" ;;
+    feet_g1) r=g1  # the sole capsules against env.physics.sphere_feet, on the same card (the Go1 has sphere feet)
+      part "${p}_collision" 90 python3 experiments/foot_collision_cost.py --num-envs "$N_BENCH" --json "$OUT/foot_collision_cost.json"
+      for f in false true; do
+        part "${p}_sphere_feet_$f" 75 python3 -m swaqjax.bench ceiling --robot "$r" --impl jax --num-envs "$N_BENCH" \
+          --steps 50 --reps 2 --set env.physics.sphere_feet=$f --json "$OUT/bench_ceiling_${r}_sphere_feet_$f.json"
+        part "${p}_sphere_feet_$f" 150 python3 -m swaqjax.bench train --robot "$r" --impl jax $BENCH \
+          --set env.physics.sphere_feet=$f --json "$OUT/bench_train_${r}_sphere_feet_$f.json"
+      done ;;
     cudnn_check)
       part "$p" 300 python3 experiments/cudnn_check.py --out "$OUT/cudnn_check.json" ;;
     *) echo "[warp.sh] unknown part $p" | tee -a "$LOG" ;;

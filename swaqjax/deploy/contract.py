@@ -183,6 +183,9 @@ def build_contract(cfg: TrainConfig, robot: RobotSpec, actor: str, actor_inputs:
             "imu_site": g.imu_site,
             "feet_sites": list(g.feet_sites),
             "feet_geoms": [list(x) for x in g.feet_geoms],
+            # training split each foot capsule of the MJCF into two spheres at its ends
+            # (env.physics.sphere_feet); the MJCF named above has the capsules
+            "sphere_feet": bool(p.sphere_feet),
             "init_base_height": float(g.init_base_height),
             "termination": {"gravity_z_above": -float(cfg.env.tilt_termination),
                             "base_height_below": float(g.termination_height),

@@ -24,7 +24,7 @@ from mujoco import mjx
 from swaqjax.settings import PhysicsConfig
 from swaqjax.env.backend import Capacity, capacity_bound, put_model
 from swaqjax.robots import load_spec
-from swaqjax.robots.collision import add_leg_capsules, set_contact_timeconst
+from swaqjax.robots.collision import add_leg_capsules, set_contact_timeconst, sphere_feet
 from swaqjax.robots.spec import RobotSpec
 from swaqjax.terrain import TerrainGrid, add_hfield
 
@@ -79,9 +79,13 @@ def _options(m: mujoco.MjModel, physics: PhysicsConfig) -> None:
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
 
 
-def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -> mujoco.MjModel:
-    """Robot MJCF + one heightfield geom for the whole terrain grid, compiled."""
+def scene_spec(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -> tuple[mujoco.MjSpec, RobotSpec]:
+    """Robot MJCF + one heightfield geom for the whole terrain grid, not yet compiled, and the
+    robot as it collides there: `physics.sphere_feet` renames its feet's geoms (each capsule two
+    spheres), every other setting keeps `robot` as it is."""
     spec = load_spec(robot)
+    if physics.sphere_feet:
+        robot = sphere_feet(spec, robot)
     add_hfield(spec, grid, name="terrain")
     # lights only matter for rendering (eval --video); MJX ignores them
     spec.worldbody.add_light(name="sun", pos=[0, 0, 20], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.7, 0.7, 0.7])
@@ -97,9 +101,18 @@ def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -
         # constraint row per contact instead of a pyramid's four; the feet's time constant
         add_leg_capsules(spec, robot, condim=1, timeconst=physics.contact_timeconst)
     add_contact_sensors(spec, feet)
+    return spec, robot
+
+
+def _compile(spec: mujoco.MjSpec, physics: PhysicsConfig) -> mujoco.MjModel:
     m = spec.compile()
     _options(m, physics)
     return m
+
+
+def compile_scene(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -> mujoco.MjModel:
+    """Robot MJCF + one heightfield geom for the whole terrain grid, compiled (`scene_spec`)."""
+    return _compile(scene_spec(robot, grid, physics)[0], physics)
 
 
 def contact_sensor_name(geom: str) -> str:
@@ -121,7 +134,8 @@ def build_env_model(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig)
     `physics.impl` must be resolved ("jax" or "warp", see `backend.resolve_impl`)."""
     if physics.impl not in ("jax", "warp"):
         raise ValueError(f"build_env_model: physics.impl = {physics.impl!r}; resolve it first (backend.resolve_impl)")
-    m = compile_scene(robot, grid, physics)
+    spec, robot = scene_spec(robot, grid, physics)  # robot: its feet's geoms as the scene names them
+    m = _compile(spec, physics)
 
     def jid(name: str) -> int:
         i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)

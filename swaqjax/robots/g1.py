@@ -10,7 +10,9 @@ ankle pitch, ankle roll; left leg, right leg, then `waist_yaw_joint`.
 Each foot collides through two capsules along the sole (radius 0.01 m, heel x = -0.055 to toe
 x = 0.125 in the ankle-roll frame, y = +-0.0275); the foot site is at the sole centre, on
 its bottom face (0.035 m below the ankle-roll joint), so a flat foot in contact has its site
-at ground height.
+at ground height. `env.physics.sphere_feet` splits each capsule into two spheres at its ends (the
+soles' four corners, where the URDF has its contact spheres): MJX-JAX's heightfield collider
+tests a capsule against 50 prisms, a sphere against 8 (docs/PERFORMANCE.md, thirtieth session).
 
 The step reward's total takes walk-these-ways' exp form, r_pos * exp(r_neg / 0.5), as every
 robot's (`RewardConfig`'s default): under the paper's weights legged_gym's clip zeroes 97-100 %
