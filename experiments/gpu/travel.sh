@@ -48,6 +48,7 @@ case "${1:-status}" in
       git diff --cached --quiet -- $leave \
         || { echo "error: $leave has staged changes: commit or unstage them (git restore --staged) first" >&2; exit 1; }
       install_hook
+      mkdir -p "$(dirname "$exclude")"
       git rm -r -q --cached --ignore-unmatch -- $leave
       { echo "$tag"; for p in $leave; do echo "/${p%/}"; done; echo "$tag"; } >> "$exclude"
       echo "$leave" > "$mark"
