@@ -94,3 +94,43 @@ def test_sphere_feet_carry_a_standing_g1_as_its_capsules_do():
         assert fz[still].mean() == pytest.approx(mg, rel=0.05), (fz[still].mean(), mg)
     np.testing.assert_allclose(z_spheres[still], z_caps[still], atol=0.005)
     assert z_caps[still].min() > 0.7  # standing, not fallen
+
+
+def _flagged(folder, tmp_path, name: str):
+    """A copy of policy folder `folder` whose policy.json says it trained on sphere feet."""
+    import json
+    import shutil
+
+    from swaqjax.deploy.contract import POLICY_JSON, dumps
+
+    out = tmp_path / name
+    shutil.copytree(folder, out)
+    contract = json.loads((out / POLICY_JSON).read_text())
+    contract["robot_model"]["sphere_feet"] = True
+    (out / POLICY_JSON).write_text(dumps(contract) + "\n")
+    return out
+
+
+def test_sim2sim_stands_a_policy_trained_on_sphere_feet_on_sphere_feet(tmp_path):
+    """policy.json's robot_model.sphere_feet: sim2sim splits the MJCF's foot capsules as training
+    did (the shipped G1 as if it had trained so; the policy is the same network either way)."""
+    from pathlib import Path
+
+    from swaqjax.sim2sim import Sim2SimConfig, Simulation
+
+    shipped = Path(__file__).resolve().parents[1] / "policies" / "g1_swaq"
+    cfg = Sim2SimConfig(scene="flat", seconds=0.5, command=(0.5, 0.0, 0.0))
+    capsules = Simulation(shipped, None, cfg).model
+    spheres = Simulation(_flagged(shipped, tmp_path, "g1_sf"), None, cfg).model
+    assert spheres.ngeom == capsules.ngeom + 4
+    for name in ("left_foot_0", "left_foot_0" + SPHERE_SUFFIX, "right_foot_1" + SPHERE_SUFFIX):
+        assert spheres.geom_type[_geom(spheres, name)] == mujoco.mjtGeom.mjGEOM_SPHERE
+    assert capsules.geom_type[_geom(capsules, "left_foot_0")] == mujoco.mjtGeom.mjGEOM_CAPSULE
+
+
+def test_sim2sim_refuses_sphere_feet_on_a_model_without_foot_capsules(tiny_policy, tmp_path):
+    from swaqjax.deploy.contract import ContractError
+    from swaqjax.sim2sim import Sim2SimConfig, Simulation
+
+    with pytest.raises(ContractError, match="sphere feet.*not a capsule"):
+        Simulation(_flagged(tiny_policy, tmp_path, "go1_sf"), None, Sim2SimConfig(scene="flat", seconds=0.5))

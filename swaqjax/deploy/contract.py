@@ -184,7 +184,8 @@ def build_contract(cfg: TrainConfig, robot: RobotSpec, actor: str, actor_inputs:
             "feet_sites": list(g.feet_sites),
             "feet_geoms": [list(x) for x in g.feet_geoms],
             # training split each foot capsule of the MJCF into two spheres at its ends
-            # (env.physics.sphere_feet); the MJCF named above has the capsules
+            # (env.physics.sphere_feet); the MJCF named above has the capsules, which sim2sim splits the
+            # same way for such a policy (deploy/mujoco_robot.split_feet)
             "sphere_feet": bool(p.sphere_feet),
             "init_base_height": float(g.init_base_height),
             "termination": {"gravity_z_above": -float(cfg.env.tilt_termination),

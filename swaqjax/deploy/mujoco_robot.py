@@ -18,7 +18,9 @@ one actuator on it:
 
 The PD law is the contract's (`pd.law`), the one the env applies: tau = clip(kp (q* - q) -
 kd qdot, +-torque_limit), recomputed every physics step. The physics time step is the MJCF's
-own (or `timestep`); it must divide the control step.
+own (or `timestep`); it must divide the control step. A policy trained on sphere feet
+(`robot_model.sphere_feet`: each foot capsule two spheres at its ends) gets its MJCF's foot
+capsules split the same way (`robots.collision.sphere_feet`), so it stands on what it trained on.
 """
 
 from __future__ import annotations
@@ -205,10 +207,26 @@ def load_spec(mjcf: Path | str) -> mujoco.MjSpec:
         raise ContractError(f"--model {path}: MuJoCo cannot read it ({e})") from None
 
 
+def split_feet(spec: mujoco.MjSpec, contract: dict, mjcf: Path | str) -> None:
+    """Each foot capsule of the contract's robot in `spec` becomes two spheres at its ends, as in
+    training under `env.physics.sphere_feet`; ContractError where `mjcf` lacks a capsule there."""
+    from swaqjax.robots import get_robot
+    from swaqjax.robots.collision import sphere_feet
+
+    try:
+        sphere_feet(spec, get_robot(contract["robot"]))
+    except ValueError as e:
+        raise ContractError(f"--model {mjcf}: the policy trained on sphere feet (robot_model.sphere_feet), which "
+                            f"sim2sim makes from the MJCF's foot capsules, but {e}. Pass the robot's MJCF with "
+                            "its capsule feet") from None
+
+
 def load(mjcf: Path | str, contract: dict, scene: Scene, actuation: str = "auto",
          timestep: float | None = None) -> tuple[mujoco.MjModel, Binding]:
     """Compile `mjcf` with `scene` added (and `timestep` if given) and bind it to `contract`."""
     spec = load_spec(mjcf)
+    if contract["robot_model"].get("sphere_feet"):
+        split_feet(spec, contract, mjcf)
     scene.add_to(spec)
     if timestep is not None:
         if not timestep > 0:
