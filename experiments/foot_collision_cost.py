@@ -5,8 +5,8 @@
 For the G1 with its sole capsules, the G1 with `env.physics.sphere_feet` (each capsule two
 spheres) and the Go1 (sphere feet), at the paper preset's physics: the contact slots and
 constraint rows of one env, and the time of one vmapped `mjx.step` and of its collision stage
-alone (`mjx._src.collision_driver.collision`) over `--num-envs` envs standing at their spawn, the
-best of 3 timings of 10 calls each. MJX-JAX collides a heightfield with a geom by testing it
+alone (`mjx._src.collision_driver.collision`) over `--num-envs` envs standing at their spawn: the
+median of 10 calls after a warm-up (`swaqjax.bench.timing.measure`). MJX-JAX collides a heightfield with a geom by testing it
 against the two prisms of every cell of a subgrid as wide as the geom's bounding diameter: a G1
 sole capsule (radius 1 cm, half-length 8 cm) spans 5 x 5 cells of the 5 cm terrain grid, a 1 cm
 sphere 2 x 2 (docs/PERFORMANCE.md, thirtieth session).
@@ -16,30 +16,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 
+from swaqjax.bench.timing import measure as time_calls
 from swaqjax.config import apply_overrides, preset
 from swaqjax.env.locomotion import LocomotionEnv
 from swaqjax.robots import get_robot
 
 CASES = (("g1", False), ("g1", True), ("go1", False))
-
-
-def best_ms(fn, arg, calls: int = 10, reps: int = 3) -> float:
-    """[ms] the best of `reps` timings of `calls` calls of jitted `fn(arg)`, after a warm-up."""
-    jax.block_until_ready(fn(arg))
-    times = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        for _ in range(calls):
-            out = fn(arg)
-        jax.block_until_ready(out)
-        times.append((time.perf_counter() - t) / calls * 1e3)
-    return min(times)
+REPS = 10  # timed calls of each function after its warm-up (the median is reported)
 
 
 def measure(robot: str, sphere_feet: bool, num_envs: int) -> dict:
@@ -53,10 +41,13 @@ def measure(robot: str, sphere_feet: bool, num_envs: int) -> dict:
     data = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (num_envs,) + x.shape), one)
     step = jax.jit(jax.vmap(lambda d: mjx.step(mx, d)))
     collide = jax.jit(jax.vmap(lambda d: collision_driver.collision(mx, d)))
+    what = f"{robot} sphere_feet={sphere_feet}"
+    step_t = time_calls(step, (data,), REPS, None, f"{what} mjx.step")[2]
+    collide_t = time_calls(collide, (data,), REPS, None, f"{what} collision")[2]
     return {"robot": robot, "sphere_feet": sphere_feet, "foot_geoms": len(env.em.foot_geoms),
             "contact_slots": int(one._impl.ncon), "constraint_rows": int(one._impl.nefc), "num_envs": num_envs,
-            "step_ms": best_ms(step, data), "collision_ms": best_ms(collide, data),
-            "device": jax.devices()[0].device_kind}
+            "step_ms": step_t.median * 1e3, "collision_ms": collide_t.median * 1e3,
+            "step_s": step_t.summary(), "collision_s": collide_t.summary(), "device": jax.devices()[0].device_kind}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -242,7 +242,7 @@ class PhysicsConfig:
     # (swaqjax.robots.collision.sphere_feet; the G1: its soles' four corners, where its URDF has
     # four 5 mm contact spheres). MJX-JAX's heightfield collider tests a G1 sole capsule (bounding
     # radius 9 cm) against the 50 prisms of a 5 x 5 cell subgrid, a 1 cm sphere against 8: on a CPU
-    # the G1's physics step takes 0.18x the time (docs/PERFORMANCE.md, thirtieth session). Twice
+    # the G1's physics step takes 0.2-0.3x the time (docs/PERFORMANCE.md, thirtieth session). Twice
     # the contact slots; it changes the MJX data's shapes, so a fork cannot switch it
     sphere_feet: bool = False
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them

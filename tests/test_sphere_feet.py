@@ -5,6 +5,10 @@ sums every sphere of a foot."""
 
 from __future__ import annotations
 
+import json
+import shutil
+from pathlib import Path
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -98,9 +102,6 @@ def test_sphere_feet_carry_a_standing_g1_as_its_capsules_do():
 
 def _flagged(folder, tmp_path, name: str):
     """A copy of policy folder `folder` whose policy.json says it trained on sphere feet."""
-    import json
-    import shutil
-
     from swaqjax.deploy.contract import POLICY_JSON, dumps
 
     out = tmp_path / name
@@ -114,8 +115,6 @@ def _flagged(folder, tmp_path, name: str):
 def test_sim2sim_stands_a_policy_trained_on_sphere_feet_on_sphere_feet(tmp_path):
     """policy.json's robot_model.sphere_feet: sim2sim splits the MJCF's foot capsules as training
     did (the shipped G1 as if it had trained so; the policy is the same network either way)."""
-    from pathlib import Path
-
     from swaqjax.sim2sim import Sim2SimConfig, Simulation
 
     shipped = Path(__file__).resolve().parents[1] / "policies" / "g1_swaq"

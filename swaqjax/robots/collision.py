@@ -75,7 +75,7 @@ def sphere_feet(spec: mujoco.MjSpec, robot: RobotSpec) -> RobotSpec:
         for name in foot:
             g = spec.geom(name)
             if g is None:
-                raise ValueError(f"sphere_feet: {robot.name}'s foot geom {name!r} is not in its MJCF")
+                raise ValueError(f"env.physics.sphere_feet: {robot.name}'s foot geom {name!r} is not in its MJCF")
             if g.type != mujoco.mjtGeom.mjGEOM_CAPSULE:
                 raise ValueError(f"env.physics.sphere_feet: {robot.name}'s foot geom {name!r} is not a capsule "
                                  "(only capsule feet are split into spheres)")
