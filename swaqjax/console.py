@@ -19,8 +19,9 @@ from swaqjax.checkpoint import Checkpointer
 RUNS_DIR = Path("runs")
 # the measured GPU reference: SWAQ, the paper protocol on one H100 at solver 2 / 4, per robot:
 # (transitions/s, minutes for 6000 iterations); docs/RESULTS.md, the twenty-sixth (Go1) and
-# twenty-third (G1) sessions, trained under the update's plain scan (its default since, 9 % faster
-# an iteration on an H200, thirtieth session, is not yet measured on an H100)
+# twenty-third (G1) sessions, trained under the update's plain scan and the G1 on capsule feet
+# (today's defaults, not yet measured on an H100, are faster: the update 9 % an iteration, the
+# G1's sphere feet 1.37x, both on an H200, thirtieth and thirty-first sessions)
 H100_REFERENCE = {"go1": (290_000, 34), "g1": (160_000, 61)}
 # below this batch, per-call overhead dominates a CPU's rate: no extrapolation to the paper's batch
 MIN_BATCH_TO_EXTRAPOLATE = 4096

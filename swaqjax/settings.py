@@ -242,8 +242,11 @@ class PhysicsConfig:
     # (swaqjax.robots.collision.sphere_feet; the G1: its soles' four corners, where its URDF has
     # four 5 mm contact spheres). MJX-JAX's heightfield collider tests a G1 sole capsule (bounding
     # radius 9 cm) against the 50 prisms of a 5 x 5 cell subgrid, a 1 cm sphere against 8: on a CPU
-    # the G1's physics step takes 0.2-0.3x the time (docs/PERFORMANCE.md, thirtieth session). Twice
-    # the contact slots; it changes the MJX data's shapes, so a fork cannot switch it
+    # the G1's physics step takes 0.2-0.3x the time, on an H200 its training iteration 0.73x
+    # (docs/PERFORMANCE.md, thirtieth and thirty-first sessions). The G1's default (its
+    # physics_overrides); off here, as the Go1's feet are spheres already, and for every config
+    # saved before the field existed (capsules). Twice the contact slots; it changes the MJX
+    # data's shapes, so a fork cannot switch it
     sphere_feet: bool = False
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them
     nconmax: int = 0  # contact slots

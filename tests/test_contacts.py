@@ -9,9 +9,11 @@ the side the foot is on. The env's readout (`LocomotionEnv._foot_forces`) reads 
 
 States: 4 envs, 30 control steps of the env's own PD physics (`_physics`: 4 substeps, nominal
 domain) from spawns on flat ground (level 0), the top level's stairs up and down, and flat
-ground with one foot lifted by its joint targets. Go1 with pyramidal cones (one sphere per foot)
-and G1 with elliptic cones (two capsules per foot), so both cone types and both foot shapes are
-covered; one compile each (~40 s and ~80 s on a 2-core CPU).
+ground with one foot lifted by its joint targets. Go1 with pyramidal cones (one sphere per foot),
+the G1 with elliptic cones on its MJCF's sole capsules (two per foot: every G1 run before the
+thirty-first session, the shipped policy among them), and the G1 as it trains now, pyramidal on
+sphere feet (four per foot, each sphere's sensor summed into its foot), so both cone types and
+every foot shape are covered; one compile each (~40 s, ~80 s and ~40 s on a 2-core CPU).
 """
 
 from __future__ import annotations
@@ -53,9 +55,10 @@ def reference_foot_forces(env: LocomotionEnv, data) -> jax.Array:
     return (jax.nn.one_hot(foot, env.robot.num_feet) * (sign * active)[:, None]).T @ world
 
 
-def _rollout(robot: str, cone: str):
+def _rollout(robot: str, cone: str, sphere_feet: bool):
     cfg = apply_overrides(preset(robot, name="smoke"), [f"env.num_envs={N}", "env.physics.impl=jax",
-                                                      f"env.physics.cone={cone}"]).env
+                                                      f"env.physics.cone={cone}",
+                                                      f"env.physics.sphere_feet={sphere_feet}"]).env
     env = LocomotionEnv(get_robot(robot), cfg)
     assert env.impl == "jax"
     top = env.grid.num_levels - 1
@@ -79,7 +82,8 @@ def _rollout(robot: str, cone: str):
     return env, *(np.asarray(x) for x in out)  # [T, N, nf, 3], [T, N, nf, 3], [T, N, nf]
 
 
-@pytest.fixture(scope="module", params=[("go1", "pyramidal"), ("g1", "elliptic")], ids=lambda p: f"{p[0]}-{p[1]}")
+@pytest.fixture(scope="module", params=[("go1", "pyramidal", False), ("g1", "elliptic", False), ("g1", "pyramidal", True)],
+                ids=lambda p: f"{p[0]}-{p[1]}" + ("-sphere_feet" if p[2] else ""))
 def rollout(request):
     return _rollout(*request.param)
 

@@ -222,6 +222,31 @@ def test_a_run_trained_with_other_settings_is_refused(tmp_path):
     plan_grid("go1", ["swaq"], [0], "smoke", FAKE, tmp_path, tag="lr")  # another grid: fine
 
 
+def test_a_run_renamed_out_of_the_grid_lets_the_grid_start_its_name_afresh(tmp_path, capsys):
+    """The G1's feet changed under two kept 500-iteration runs (thirty-first session): a run of
+    another protocol under a grid name is renamed to a tagged name, with why in its sessions, and
+    the grid then plans its old name as a new run; taken names and non-runs are refused."""
+    old = pretrain(tmp_path, "swaq", 0, 1, extra=("ppo.learning_rate=0.0003",))
+    assert main(["rename", "--run", str(old.run_dir), "--to", "go1_swaq_s0_lr", "--why", "another learning rate",
+                 "--results", str(tmp_path / "results")]) == 0
+    assert "renamed" in capsys.readouterr().out and not old.run_dir.exists()
+    moved = tmp_path / "go1_swaq_s0_lr"
+    assert R.checkpoint_iterations(moved) == [1]
+    assert R.read_sessions(moved / R.SESSIONS_FILE)[-1] | {"time": None} == {
+        "event": "rename", "from": "go1_swaq_s0", "to": "go1_swaq_s0_lr", "why": "another learning rate", "time": None}
+    assert [(r.name, r.state) for r in plan_grid("go1", ["swaq"], [0], "smoke", FAKE, tmp_path)] == [("go1_swaq_s0", "new")]
+    assert plan_grid("go1", ["swaq"], [0], "smoke", FAKE + ["ppo.learning_rate=0.0003"], tmp_path, tag="lr")[0].done == 1
+    pretrain(tmp_path, "swaq", 0, 1)
+    with pytest.raises(ValueError, match="exists"):
+        R.rename_run(tmp_path / "go1_swaq_s0", "go1_swaq_s0_lr", "again")
+    with pytest.raises(ValueError, match="without '/'"):
+        R.rename_run(tmp_path / "go1_swaq_s0", "a/b", "why")
+    with pytest.raises(ValueError, match="not a run directory"):
+        R.rename_run(tmp_path, "x", "why")
+    with pytest.raises(ValueError, match="--why"):
+        R.rename_run(tmp_path / "go1_swaq_s0", "y", " ")
+
+
 @pytest.mark.parametrize("argv, expected", [
     (["run", "--methods", "nope"], "unknown method"),
     (["run", "--seeds", "0", "0"], "a seed is repeated"),

@@ -74,10 +74,24 @@ def test_a_robots_physics_overrides_reach_its_presets_and_old_configs_keep_their
     (every run before 2026-12-24) resumes at 4 / 8, and --set still wins over the robot's value."""
     assert (S.PhysicsConfig.solver_iterations, S.PhysicsConfig.ls_iterations) == (4, 8)
     for robot in ("go1", "g1"):
-        assert dict(get_robot(robot).physics_overrides) == {"solver_iterations": 2, "ls_iterations": 4}
+        solver = {k: v for k, v in get_robot(robot).physics_overrides if k.endswith("iterations")}
+        assert solver == {"solver_iterations": 2, "ls_iterations": 4}
         physics = C.preset(robot).env.physics
         assert (physics.solver_iterations, physics.ls_iterations) == (2, 4)
         assert C.preset(robot, "mlp", "smoke").env.physics.solver_iterations == 2
         old = S.to_dict(C.apply_overrides(C.preset(robot), ["env.physics.solver_iterations=4", "env.physics.ls_iterations=8"]))
         restored = S.from_dict(S.TrainConfig, json.loads(json.dumps(old))).env.physics
         assert (restored.solver_iterations, restored.ls_iterations) == (4, 8)
+
+
+def test_the_g1_trains_on_sphere_feet_and_capsule_runs_resume_on_capsules():
+    """Since the thirty-first session the G1's preset splits its sole capsules into spheres (its
+    physics_overrides); the Go1's feet are spheres already and its preset leaves the field off.
+    A G1 config saved before the field existed (every capsule-trained run: the shipped policy,
+    the kept protocol run) reads false, and --set still wins over the robot's value."""
+    assert C.preset("g1").env.physics.sphere_feet and C.preset("g1", "dwaq", "smoke").env.physics.sphere_feet
+    assert not C.preset("go1").env.physics.sphere_feet
+    data = S.to_dict(C.preset("g1"))
+    del data["env"]["physics"]["sphere_feet"]
+    assert S.from_dict(S.TrainConfig, data).env.physics.sphere_feet is False
+    assert not C.apply_overrides(C.preset("g1"), ["env.physics.sphere_feet=false"]).env.physics.sphere_feet

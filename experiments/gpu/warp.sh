@@ -107,7 +107,7 @@ for p in $PARTS; do
       part "$p" 240 python3 -m swaqjax.bench train --robot "$r" --impl jax $BENCH \
         --set ppo.recurrence=scan ppo.hoist_input=false ppo.scan_unroll=1 --json "$OUT/bench_train_scan_$r.json" ;;
     feet_g1) r=g1  # the sole capsules against env.physics.sphere_feet, on the same card (the Go1 has sphere feet)
-      part "${p}_collision" 90 python3 experiments/foot_collision_cost.py --num-envs "$N_BENCH" --json "$OUT/foot_collision_cost.json"
+      part "${p}_collision" 150 python3 experiments/foot_collision_cost.py --num-envs "$N_BENCH" --json "$OUT/foot_collision_cost.json"
       for f in false true; do
         part "${p}_sphere_feet_$f" 75 python3 -m swaqjax.bench ceiling --robot "$r" --impl jax --num-envs "$N_BENCH" \
           --steps 50 --reps 2 --set env.physics.sphere_feet=$f --json "$OUT/bench_ceiling_${r}_sphere_feet_$f.json"

@@ -1,16 +1,19 @@
-"""`python -m swaqjax.experiments {run,report,keep,restore}`: the paper's experiments in one command.
+"""`python -m swaqjax.experiments {run,report,keep,restore,rename}`: the paper's experiments in one command.
 
     python -m swaqjax.experiments run --robot g1 --methods swaq dwaq mlp lstm_heightmap transformer --seeds 0 1 2 \\
         [--ablations] [--iterations N] [--time-limit-min M] [--set PATH=VALUE ...] [--dry-run]
     python -m swaqjax.experiments report --robot g1 [--out DIR] [--results DIR] [--iterations N] [--include-partial]
     python -m swaqjax.experiments keep --run runs/g1_swaq_s0 [runs/...] [--results DIR] [--resumable]
     python -m swaqjax.experiments restore --kept results/g1/g1_swaq_s0 [...] [--runs-dir DIR] [--force]
+    python -m swaqjax.experiments rename --run runs/g1_sf_s0 --to g1_swaq_s0 --why "..."
 
 `run` trains or resumes every (method, seed) run under runs/ (swaqjax.experiments.grid) and
 keeps each finished one in results/<robot>/ (swaqjax.experiments.keep); `report` aggregates
 whatever runs exist (swaqjax.experiments.report). `keep --resumable` keeps an unfinished run with its
 latest checkpoint, and `restore` puts it back under runs/ on another machine, so a run trained in
-time-boxed sessions on machines that do not outlive them goes on where the last one stopped. Bad input: `error: ...` and exit status 2;
+time-boxed sessions on machines that do not outlive them goes on where the last one stopped. `rename`
+moves a run directory to another name (a run of another protocol than the grid's name now means,
+or a one-off run that becomes a grid run), recording why in its sessions.jsonl. Bad input: `error: ...` and exit status 2;
 Ctrl-C: the running run stops after its chunk with a checkpoint, exit status 130.
 """
 
@@ -74,6 +77,11 @@ def _parser() -> argparse.ArgumentParser:
     res.add_argument("--kept", nargs="+", required=True, metavar="DIR", help="kept folders (results/<robot>/NAME)")
     res.add_argument("--runs-dir", default=str(R.RUNS_DIR), help="where to restore them (default runs)")
     res.add_argument("--force", action="store_true", help="replace a run directory that is behind the kept checkpoint")
+    ren = sub.add_parser("rename", help="move a run directory to another name, recording why in its sessions.jsonl")
+    ren.add_argument("--run", required=True, metavar="DIR", help="the run directory (runs/NAME)")
+    ren.add_argument("--to", required=True, metavar="NAME", help="its new name, beside it")
+    ren.add_argument("--why", required=True, help="why (recorded)")
+    ren.add_argument("--results", default=str(R.RESULTS_DIR), help="kept runs' root, to name a kept copy left behind")
     return p
 
 
@@ -136,6 +144,19 @@ def _restore(args: argparse.Namespace, log) -> int:
     return 0
 
 
+def _rename(args: argparse.Namespace, log) -> int:
+    from swaqjax.checkpoint import read_config
+
+    old = Path(args.run)
+    dest = R.rename_run(old, args.to, args.why)
+    log(f"renamed {old} to {dest} (recorded in {dest / R.SESSIONS_FILE})")
+    kept = R.results_dir_for(Path(args.results), read_config(dest).get("robot", "")) / old.name
+    if (kept / R.KEPT_MANIFEST).is_file():
+        log(f"note: {kept} still keeps it under its old name: python -m swaqjax.experiments keep --run {dest} "
+            f"[--resumable], then remove {kept}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
@@ -149,6 +170,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _report(args, log)
         if args.command == "restore":
             return _restore(args, log)
+        if args.command == "rename":
+            return _rename(args, log)
         return _keep(args, log)
     except KeyboardInterrupt:
         print(f"\ninterrupted: continue with: python -m swaqjax.experiments {shlex.join(argv)}", file=sys.stderr)

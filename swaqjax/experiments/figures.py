@@ -52,6 +52,9 @@ def panel_curves(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequen
     return [c for c in curves if np.isfinite(c["band"].mean).any()]
 
 
+DASHES = ("--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)))  # the dashed runs of one method, in turn
+
+
 def plot_methods(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequence[str], path: Path, title: str,
                  smooth: int = SMOOTH, others: Sequence[tuple[str, str, Sequence[dict]]] = ()) -> Path:
     """Write the three panels for `methods` (those in `groups`: method -> the rows of each of its
@@ -71,10 +74,15 @@ def plot_methods(groups: Mapping[str, Sequence[Sequence[dict]]], methods: Sequen
             ax.set_xticks([])
             ax.set_yticks([])
             continue
+        dashed_of: dict[str, int] = {}  # method -> its dashed curves drawn so far in this panel
         for c in curves:
             b, color = c["band"], f"C{list(methods).index(c['method'])}"
+            style = "-"
+            if c["dashed"]:  # one method's runs apart, each its own dash pattern
+                k = dashed_of[c["method"]] = dashed_of.get(c["method"], -1) + 1
+                style = DASHES[k % len(DASHES)]
             ax.plot(b.iterations, b.mean, color=color, linewidth=1.0 if c["dashed"] else 1.5,
-                    linestyle="--" if c["dashed"] else "-", label=c["label"])
+                    linestyle=style, label=c["label"])
             if not c["dashed"] and np.isfinite(b.lo).any():
                 ax.fill_between(b.iterations, b.lo, b.hi, color=color, alpha=0.2, linewidth=0)
             dashed_any |= c["dashed"]

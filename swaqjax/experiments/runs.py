@@ -14,7 +14,8 @@ swaqjax.train`): a "start" line {"event": "start", "session", "time", "from_iter
 "backend", "devices", "host", "processes_on_device", "commit", "command", "group"} and an "end" line {"event": "end",
 "session", "time", "to_iteration", "wall_s", "status"} per session; a session killed from
 outside leaves only its start line; a fork's first line is {"event": "fork", "source",
-"iteration", "changed", "command"}. The card a run trained on is read from here (a run trained
+"iteration", "changed", "command"}; a renamed run's (`rename_run`) carries {"event": "rename", "from",
+"to", "why"} where it changed its name. The card a run trained on is read from here (a run trained
 before train recorded sessions has none: "unknown"). `processes_on_device`: how many training
 processes shared the card (SHARED_ENV, which experiments/gpu/pair.sh sets; 1 where unset): the
 iteration times of a session on a shared card are not the method's (`alone_rows`).
@@ -140,6 +141,29 @@ def record_session_end(run_dir: Path, session: str, to_iteration: int, wall_s: f
     """The "end" line of a training call: where it stopped, its wall time [s] and how it ended."""
     append_session(run_dir, {"event": "end", "session": session, "to_iteration": to_iteration,
                              "wall_s": round(wall_s, 3), "status": status})
+
+
+def rename_run(run_dir: Path, name: str, why: str) -> Path:
+    """Move the run directory `run_dir` to `name` beside it and append a "rename" line {"event":
+    "rename", "from", "to", "why"} to its sessions.jsonl; returns the new directory. For a run that
+    belongs to another grid than its name says: a protocol changed under it (the grid refuses to
+    resume it), or a one-off run that is the grid's start (e.g. g1_sf_s0 becoming g1_swaq_s0).
+    ValueError for a name with '/' or spaces, a directory that is no run (no config.json), or a
+    name that is taken; its kept folder (results/<robot>/<old name>), if any, stays: keep the run
+    again and remove it."""
+    run_dir = Path(run_dir)
+    if not name or "/" in name or name != name.strip() or " " in name:
+        raise ValueError(f"--to {name!r}: a run name without '/' or spaces")
+    if not (run_dir / CONFIG_FILE).is_file():
+        raise ValueError(f"{run_dir} holds no {CONFIG_FILE}: not a run directory")
+    if not why.strip():
+        raise ValueError("--why: say why the run changes its name (it is recorded in its sessions.jsonl)")
+    dest = run_dir.parent / name
+    if dest.exists():
+        raise ValueError(f"{dest} exists: pick another name, or remove it first")
+    os.replace(run_dir, dest)
+    append_session(dest, {"event": "rename", "from": run_dir.name, "to": name, "why": why.strip()})
+    return dest
 
 
 def alone_rows(rows: Sequence[dict], sessions: Sequence[dict]) -> tuple[list[dict], list[dict], int]:

@@ -10,9 +10,13 @@ ankle pitch, ankle roll; left leg, right leg, then `waist_yaw_joint`.
 Each foot collides through two capsules along the sole (radius 0.01 m, heel x = -0.055 to toe
 x = 0.125 in the ankle-roll frame, y = +-0.0275); the foot site is at the sole centre, on
 its bottom face (0.035 m below the ankle-roll joint), so a flat foot in contact has its site
-at ground height. `env.physics.sphere_feet` splits each capsule into two spheres at its ends (the
-soles' four corners, where the URDF has its contact spheres): MJX-JAX's heightfield collider
-tests a capsule against 50 prisms, a sphere against 8 (docs/PERFORMANCE.md, thirtieth session).
+at ground height. The G1 trains on sphere feet (`physics_overrides`: `env.physics.sphere_feet`),
+each capsule split into two spheres at its ends (the soles' four corners, where the URDF has its
+contact spheres): MJX-JAX's heightfield collider tests a capsule against 50 prisms, a sphere
+against 8. On one H200 a G1 training iteration takes 0.361 s instead of 0.496 s (272 k against
+198 k transitions/s), and trained side by side from scratch the sphere-feet run fell less and
+stood 3.23 terrain levels high at iterations 900-999 against the capsules' 2.36 (docs/RESULTS.md,
+thirty-first session). Runs saved before (config.json without the field, or false) keep capsules.
 
 The step reward's total takes walk-these-ways' exp form, r_pos * exp(r_neg / 0.5), as every
 robot's (`RewardConfig`'s default): under the paper's weights legged_gym's clip zeroes 97-100 %
@@ -78,7 +82,7 @@ G1 = RobotSpec(
     scan_y=_grid(-0.25, 0.25, 6),
     splay_joints=tuple(f"{side}_hip_{j}_joint" for side in ("left", "right") for j in ("roll", "yaw")),
     command_overrides=(("lin_vel_x", (0.0, 1.0)), ("lin_vel_y", (0.0, 0.0))),
-    physics_overrides=(("solver_iterations", 2), ("ls_iterations", 4)),
+    physics_overrides=(("solver_iterations", 2), ("ls_iterations", 4), ("sphere_feet", True)),
     # thigh (hip yaw link to the knee, 0.194 m) and shin (knee to the ankle, 0.3 m) along the links'
     # capsules, the shin's ending 10 cm above the sole
     leg_capsules=tuple(cap for side in ("left", "right") for cap in (
