@@ -253,6 +253,7 @@ class Simulation:
             "robot": self.contract["robot"],
             "method": self.contract["method"],
             "model": str(self.mjcf),
+            "sphere_feet": bool(self.contract["robot_model"].get("sphere_feet")),  # the MJCF's foot capsules split
             "scene": self.scene.params(),
             "command": [float(x) for x in self.cfg.command],
             "hold_heading": bool(self.cfg.hold_heading),
@@ -386,7 +387,8 @@ def format_report(report: dict) -> str:
     s, b = report["summary"], report["binding"]
     sc = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in report["scene"].items())
     lines = [
-        f"{report['robot']} / {report['method']} from {report['policy']} in plain MuJoCo ({report['model']})",
+        f"{report['robot']} / {report['method']} from {report['policy']} in plain MuJoCo ({report['model']}"
+        f"{', its foot capsules split into sphere feet as in training' if report.get('sphere_feet') else ''})",
         f"scene: {sc}; command {report['command'][:2] if report.get('hold_heading') else report['command']}"
         f"{', the yaw rate holding the spawn heading' if report.get('hold_heading') else ''}; "
         f"{report['seconds']:g} s per episode; physics "

@@ -115,16 +115,19 @@ def _flagged(folder, tmp_path, name: str):
 def test_sim2sim_stands_a_policy_trained_on_sphere_feet_on_sphere_feet(tmp_path):
     """policy.json's robot_model.sphere_feet: sim2sim splits the MJCF's foot capsules as training
     did (the shipped G1 as if it had trained so; the policy is the same network either way)."""
-    from swaqjax.sim2sim import Sim2SimConfig, Simulation
+    from swaqjax.sim2sim import Sim2SimConfig, Simulation, format_report
 
     shipped = Path(__file__).resolve().parents[1] / "policies" / "g1_swaq"
     cfg = Sim2SimConfig(scene="flat", seconds=0.5, command=(0.5, 0.0, 0.0))
     capsules = Simulation(shipped, None, cfg).model
-    spheres = Simulation(_flagged(shipped, tmp_path, "g1_sf"), None, cfg).model
+    flagged = Simulation(_flagged(shipped, tmp_path, "g1_sf"), None, cfg)
+    spheres = flagged.model
     assert spheres.ngeom == capsules.ngeom + 4
     for name in ("left_foot_0", "left_foot_0" + SPHERE_SUFFIX, "right_foot_1" + SPHERE_SUFFIX):
         assert spheres.geom_type[_geom(spheres, name)] == mujoco.mjtGeom.mjGEOM_SPHERE
     assert capsules.geom_type[_geom(capsules, "left_foot_0")] == mujoco.mjtGeom.mjGEOM_CAPSULE
+    report = flagged.run()  # 0.5 s on them; the report says what the robot stood on
+    assert report["sphere_feet"] and "split into sphere feet" in format_report(report)
 
 
 def test_sim2sim_refuses_sphere_feet_on_a_model_without_foot_capsules(tiny_policy, tmp_path):
