@@ -48,7 +48,7 @@ class RobotSpec:
     command_overrides: tuple[tuple[str, tuple[float, float]], ...] = ()
     # this robot's PhysicsConfig fields that differ from the defaults (the solver's iterations, the
     # G1's sphere feet)
-    physics_overrides: tuple[tuple[str, int | float | str], ...] = ()
+    physics_overrides: tuple[tuple[str, bool | int | float | str], ...] = ()
     splay_joints: tuple[str, ...] = ()  # the hip roll / yaw (abduction) joints: the `hip_pos` term's
     # collision capsules of the legs, (body, fromto [x0, y0, z0, x1, y1, z1] m in the body frame,
     # radius m), added only under `env.physics.leg_collisions` (docs/DESIGN.md, "The env")
