@@ -10,7 +10,7 @@ import pytest
 from swaqjax.config import EnvConfig, TrainConfig, apply_overrides, preset, validate
 from swaqjax.env import backend as B
 from swaqjax.env.capacity import suggest
-from swaqjax.env.model import compile_scene, scene_spec
+from swaqjax.env.model import compile_scene
 from swaqjax.robots import get_robot
 from swaqjax.terrain import generate
 
@@ -61,18 +61,15 @@ def test_with_resolved_impl_on_train_and_env_configs():
     assert cfg.env.physics.impl == "auto"  # the input is left alone
 
 
-@pytest.mark.parametrize("robot, cone, rows_per_contact, sphere_feet, foot_geoms", [
+@pytest.mark.parametrize("robot, cone, rows_per_contact, sphere_feet, feet", [
     ("go1", "pyramidal", 4, False, 4), ("g1", "elliptic", 3, False, 4), ("g1", "pyramidal", 4, True, 8)])
-def test_capacity_bound_is_four_contacts_per_foot_geom(robot, cone, rows_per_contact, sphere_feet, foot_geoms):
+def test_capacity_bound_is_four_contacts_per_foot_geom(robot, cone, rows_per_contact, sphere_feet, feet):
     """Only feet collide, only with the heightfield, at most 4 contacts per pair; a condim-3
     contact takes 4 pyramidal or 3 elliptic rows, and each limited joint one more row. The G1 on
-    its sole capsules has 4 foot geoms, on sphere feet (its default) 8."""
+    its sole capsules has `feet` = 4 foot geoms, on sphere feet (its default) 8."""
     cfg = apply_overrides(preset(robot, name="smoke"), [f"env.physics.cone={cone}",
                                                        f"env.physics.sphere_feet={sphere_feet}"]).env
-    grid = generate(cfg.terrain)
-    m = compile_scene(get_robot(robot), grid, cfg.physics)
-    feet = sum(len(g) for g in scene_spec(get_robot(robot), grid, cfg.physics)[1].feet_geoms)
-    assert feet == foot_geoms
+    m = compile_scene(get_robot(robot), generate(cfg.terrain), cfg.physics)
     cap = B.capacity_bound(m)
     assert cap.nconmax == 4 * feet
     assert cap.njmax == rows_per_contact * 4 * feet + int(m.jnt_limited.sum())

@@ -152,7 +152,7 @@ def rename_run(run_dir: Path, name: str, why: str) -> Path:
     name that is taken; its kept folder (results/<robot>/<old name>), if any, stays: keep the run
     again and remove it."""
     run_dir = Path(run_dir)
-    if not name or "/" in name or name != name.strip() or " " in name:
+    if not name or "/" in name or any(c.isspace() for c in name):
         raise ValueError(f"--to {name!r}: a run name without '/' or spaces")
     if not (run_dir / CONFIG_FILE).is_file():
         raise ValueError(f"{run_dir} holds no {CONFIG_FILE}: not a run directory")
