@@ -132,3 +132,31 @@ def test_update_variants_are_timed_and_checked_against_the_first(tmp_path, capsy
         assert "CUDA GPU" in results[3]["error"]
     with pytest.raises(ValueError, match="NAME=VALUE"):
         B.variant_overrides("fused")
+
+
+def test_stages_compose_into_mjx_step():
+    """`bench stages` times MJX-JAX's step by its parts: all six stages in order are `mjx.step`
+    (to float32 rounding); without the solver they are not, so `matches_step` can fail; a Warp
+    impl is refused with what to run instead, and the row names every stage."""
+    from swaqjax import config as C
+    from swaqjax._mjx import mjx
+    from swaqjax.bench import stages as S
+    from swaqjax.bench.envs import make_env, reset_batch
+    from swaqjax.bench.report import format_table
+
+    cfg = C.preset("go1", "swaq", "smoke")
+    env = make_env(cfg)
+    model = env.em.mjx_model
+    step_fn = jax.jit(jax.vmap(lambda d: mjx.step(model, d)))
+    data = step_fn(reset_batch(env, 2, seed=0).data)  # the feet on the ground
+    step = step_fn(data)
+    assert S.stage_names() == ["position", "collision", "constraint", "velocity", "solver", "integrate"]
+    assert S._same(jax.jit(S.prefix_program(model, 6))(data), step)
+    assert not S._same(jax.jit(S.prefix_program(model, 5))(data), step)  # qacc before the solver: unconstrained
+    with pytest.raises(ValueError, match="bench ceiling --impl warp"):
+        S._check_supported(make_env(cfg).em.mj_model, "warp")
+    entry = {"phase": "stages", "impl": "jax", "num_envs": 2, "steps": 1, "compile_s": 1.0, "step_ms": 2.0,
+             "sum_ms": 2.1, "matches_step": False, "constraint_rows": 76, "contact_slots": 16,
+             "active_contacts_max": 4, "stages": [{"name": n, "ms": 0.35, "share": 0.175} for n in S.stage_names()]}
+    row = format_table([entry]).splitlines()[1]
+    assert all(f"{n} 0.350 ms (18%)" in row for n in S.stage_names()) and "DIFFERS FROM mjx.step" in row

@@ -1,4 +1,4 @@
-"""Throughput benchmark (package): `python -m swaqjax.bench {ceiling,env,train,all,capacity,update} --robot go1|g1 ...`.
+"""Throughput benchmark (package): `python -m swaqjax.bench {ceiling,env,train,all,capacity,update,stages} --robot go1|g1 ...`.
 
 Three layers, each timed on its own so their ratios say where the time goes, on each MJX
 implementation of `--impl` (`jax`, `warp`, or `auto`: warp on a CUDA GPU with warp-lang, else
@@ -26,6 +26,12 @@ starts from the same state and batch, so results[] carry `max_param_diff` (large
 difference from the first variant after the update) beside `max_param_step` (the update's
 largest step), `update_s` and `over_first` (the first variant's seconds over this one's).
 cuDNN needs a CUDA GPU; elsewhere its entry is an `error`.
+
+`stages` cuts one MJX-JAX physics step (`mjx.step`, N settled states) into its six stages
+(position, collision, constraint, velocity, solver, integrate) and times each as the difference
+of two prefixes of the step, each prefix its own program, timed round-robin; results[]: stages
+[{name, ms, share}], step_ms, sum_ms, matches_step (the last prefix equals `mjx.step`), the
+constraint rows and contact slots (`swaqjax.bench.stages`).
 
 `capacity` is no timing: `swaqjax.env.capacity.measure_capacity` (N envs on the top level of
 every terrain column, random actions, `steps` control steps) gives the most contacts and
@@ -91,8 +97,8 @@ K and the iteration count are capped so a run finishes; the JSON's `notes` says 
 Layout (the import graph flows down this list; `report` imports none of the benchmarks):
 
 * `cli` -- the flags and `main` (`__main__` runs it); `runner` -- sizes, configs, the phase loop.
-* `ceiling`, `env_bench`, `train_bench` (+ `scaling`: --devices sweeps), `capacity` -- one
-  module per layer, each returning its result entry.
+* `ceiling`, `env_bench`, `train_bench` (+ `scaling`: --devices sweeps), `capacity`, `stages` --
+  one module per layer, each returning its result entry.
 * `envs` (env cache, reset batches), `warp_stats` (Warp buffers, kernels, overflow), `system`
   (versions, physics settings), `timing` (compile / warm-up / timed calls, memory).
 * `report` -- the tables, `all`'s summary and the JSON file.

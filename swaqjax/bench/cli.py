@@ -1,4 +1,4 @@
-"""The command line `python -m swaqjax.bench {ceiling,env,train,all,capacity,update} ...`: its flags,
+"""The command line `python -m swaqjax.bench {ceiling,env,train,all,capacity,update,stages} ...`: its flags,
 and `main`, which runs the command, prints the tables and says where the JSON went (`error: ...`
 and exit status 2 on bad input)."""
 
@@ -14,8 +14,8 @@ from swaqjax.bench.runner import PAPER_NUM_ENVS, run
 from swaqjax.bench.update_bench import DEFAULT_VARIANTS
 from swaqjax.env.backend import WARP_CACHE_DIR
 
-COMMANDS = ("ceiling", "env", "train", "all", "capacity", "update")
-DESCRIPTION = "Throughput benchmark: `python -m swaqjax.bench {ceiling,env,train,all,capacity,update} --robot go1|g1 ...`."
+COMMANDS = ("ceiling", "env", "train", "all", "capacity", "update", "stages")
+DESCRIPTION = "Throughput benchmark: `python -m swaqjax.bench {ceiling,env,train,all,capacity,update,stages} --robot go1|g1 ...`."
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -46,12 +46,22 @@ def _capacity_notes(r: dict[str, Any]) -> str:
             f"rows (bound {b['njmax']}) per env; suggested nconmax={sug['nconmax']} njmax={sug['njmax']}")
 
 
+def _stages_notes(r: dict[str, Any]) -> str:
+    parts = [f"{s['name']} {s['ms']:.3f} ms ({100 * s['share']:.0f}%)" for s in r["stages"]]
+    check = "" if r["matches_step"] else "; THE STAGES' OUTPUT DIFFERS FROM mjx.step'S"
+    return (f"mjx.step {r['step_ms']:.3f} ms = " + ", ".join(parts) + f" (sum {r['sum_ms']:.3f} ms); "
+            f"{r['constraint_rows']} rows, {r['active_contacts_max']} of {r['contact_slots']} contacts active{check}")
+
+
 def _row(r: dict[str, Any]) -> str:
     """One line of `format_table` for result `r`."""
     name = f"{r['phase']}[{r['impl']}]"
     head = f"{name:<14}{r['num_envs']:>7}{r.get('steps', r.get('iterations')):>6}"
     if r["phase"] == "capacity" and "error" not in r:
         return f"{head}{'-':>20}{'-':>24}{'-':>11}  {_capacity_notes(r)}"
+    if r["phase"] == "stages" and "error" not in r:
+        rate = 1e3 * r["num_envs"] / r["step_ms"]
+        return f"{head}{_fmt(rate):>20}{'-':>24}{r['compile_s']:>11.1f}  {_stages_notes(r)}"
     if "error" in r or "steps_per_s" not in r and "transitions_per_s" not in r:
         return f"{head}{'-':>20}{'-':>24}{'-':>11}  {' '.join(filter(None, [r.get('variant'), r['error']]))}"
     rate = r["steps_per_s"] if "steps_per_s" in r else r["transitions_per_s"]

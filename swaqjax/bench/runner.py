@@ -17,6 +17,7 @@ from swaqjax.bench.ceiling import bench_ceiling
 from swaqjax.bench.env_bench import bench_env
 from swaqjax.bench.report import format_table, summary_table, write_json
 from swaqjax.bench.scaling import bench_scaling
+from swaqjax.bench.stages import bench_stages
 from swaqjax.bench.system import physics_info, system_info
 from swaqjax.bench.timing import log
 from swaqjax.bench.train_bench import bench_train, seeds_over_single
@@ -45,7 +46,7 @@ def resolve_sizes(args: argparse.Namespace) -> tuple[list[int], int, int, list[s
             notes.append(f"CPU backend: num_envs {ns} capped to {capped} (--no-cpu-cap to run them)")
         ns = capped
         if steps > CPU_CAPS["steps"]:
-            if args.command not in ("train", "update"):
+            if args.command not in ("train", "update", "stages"):
                 notes.append(f"CPU backend: steps {steps} capped to {CPU_CAPS['steps']}")
             steps = CPU_CAPS["steps"]
         if iters > CPU_CAPS["iterations"]:
@@ -147,6 +148,8 @@ def _run_phases(args: argparse.Namespace, cfg: C.TrainConfig, phases: Sequence[s
         _run_train(args, cfg, iters, ks, report, finish)
     if "update" in phases:
         bench_update(cfg, args.variants, args.reps, on_result=finish)
+    if "stages" in phases:
+        finish([bench_stages(cfg, n, args.reps, args.seed)])
 
 
 def run(args: argparse.Namespace, json_path: str | Path | None = None) -> dict[str, Any]:
