@@ -10,10 +10,12 @@
 #   5  frames of episode 0 on the 16.7 cm stairs, 0-10 s             OUT/sim2sim_ROBOT_ITER_stairs167_frames.png
 #   6  the yaw-rate and the v_x tracking of the training commands     OUT/{yaw,vx}_tracking_ROBOT_ITER_mean.json
 #   7  the representation analyses (probes, terrain, rollout, contact) OUT/analysis_ROBOT_ITER/
+#   8  step 1 with the spawn heading held (eval --hold-heading: climbing apart from yaw drift)
+#                                                                     OUT/eval_mjx_ROBOT_ITER_all_hold/
 # Each step writes its log beside its output (OUT/NAME.log) and prints its summary lines. About 27
 # minutes for the G1 on a 2-core CPU (step 1 ~12, step 2 ~7, step 6 ~3; with EPISODES=1 STAIRS_EPISODES=1 all
-# seven took 11 minutes, twenty-seventh session). Knobs: STEPS="1 2 3 4 5 6 7" (a subset,
-# in order), EPISODES=10, STAIRS_EPISODES=40 (e.g. 1 and 2 for a smoke check), PYTHON=.venv/bin/python.
+# seven took 11 minutes, twenty-seventh session). Knobs: STEPS="1 2 3 4 5 6 7 8" (a subset,
+# in order; step 8 ~5 min more), EPISODES=10, STAIRS_EPISODES=40 (e.g. 1 and 2 for a smoke check), PYTHON=.venv/bin/python.
 set -euo pipefail
 run=${1:?usage: postrun.sh RUN_DIR ITER OUT_DIR [POLICY_DIR]}
 iter=${2:?usage: postrun.sh RUN_DIR ITER OUT_DIR [POLICY_DIR]}
@@ -28,7 +30,7 @@ mkdir -p "$out"
 # step N NAME CMD...: run CMD with its output in OUT/NAME.log, then print the lines worth reading
 step() {
   local n=$1 name=$2; shift 2
-  case " ${STEPS:-1 2 3 4 5 6 7} " in *" $n "*) ;; *) return 0 ;; esac
+  case " ${STEPS:-1 2 3 4 5 6 7 8} " in *" $n "*) ;; *) return 0 ;; esac
   if [ "$n" -ge 3 ] && [ "$n" -le 6 ] && [ -z "$policy" ]; then
     echo "step $n ($name) skipped: it runs the exported policy: pass POLICY_DIR" >&2; return 0
   fi
@@ -56,4 +58,6 @@ step 6 "yaw_tracking_${tag}_mean" "$py" experiments/yaw_tracking.py --policy "$p
 step 6 "vx_tracking_${tag}_mean" "$py" experiments/vx_tracking.py --policy "$policy" --terms \
   --json "$out/vx_tracking_${tag}_mean.json"
 step 7 "analysis_${tag}" "$py" -m swaqjax.analysis all --run "$run" --checkpoint "$iter" --out "$out/analysis_${tag}"
+step 8 "eval_mjx_${tag}_all_hold" eval_mjx --levels all --episodes-per-tile "${EPISODES:-10}" --hold-heading \
+  --out "$out/eval_mjx_${tag}_all_hold"
 echo "done: $out (look at the frames and the eval's success figure before quoting them)"

@@ -283,6 +283,9 @@ def _check_commands_and_randomization(e: EnvConfig) -> None:
     _require(e.commands.resample_s > 0, "env.commands.resample_s", "> 0 s", e.commands.resample_s)
     _require(e.commands.heading_stiffness > 0, "env.commands.heading_stiffness", "> 0 (1/s)",
              e.commands.heading_stiffness)
+    _require(e.commands.heading or not e.commands.heading_hold, "env.commands.heading_hold",
+             "false unless env.commands.heading is true (it holds the spawn heading of the heading commands)",
+             e.commands.heading_hold)
     for name in ("lin_vel_x", "lin_vel_y", "ang_vel_yaw"):
         lo, hi = getattr(e.commands, name)
         _require(lo <= hi, f"env.commands.{name}", "lo <= hi", (lo, hi))

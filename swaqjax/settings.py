@@ -168,6 +168,10 @@ class CommandConfig:
     # (experiments/curriculum_ceiling.py). Configs saved before it existed read False.
     heading: bool = dataclasses.field(default=True, metadata={ABSENT: False})
     heading_stiffness: float = 0.5  # [1/s] yaw rate per rad of heading error
+    # with `heading`: the heading is the episode's spawn yaw, never redrawn, so the yaw-rate
+    # command holds the robot on the direction it started in (what `eval --hold-heading` and
+    # sim2sim's --hold-heading measure: climbing, not the policy's yaw drift). Training: False.
+    heading_hold: bool = dataclasses.field(default=False, metadata={ABSENT: False})
 
 
 @dataclasses.dataclass(frozen=True)

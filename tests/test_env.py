@@ -731,6 +731,34 @@ def test_the_yaw_rate_command_steers_to_the_heading_and_a_resample_draws_a_new_o
     np.testing.assert_array_equal(_np(out.info.command[HALF:, :2]), _np(s.info.command[HALF:, :2]))
 
 
+
+def test_a_held_heading_is_the_spawn_yaw_and_survives_a_resample(sim):
+    """env.commands.heading_hold (what `eval --hold-heading` runs): a fresh episode's heading is its
+    spawn yaw, so its first yaw-rate command is 0, and the command timer redraws the planar command
+    but not the heading, the yaw rate steering back to it; without the hold a resample draws a new
+    heading. Called eagerly on one env (no compile)."""
+    from types import SimpleNamespace
+
+    held = LocomotionEnv(sim.robot, dataclasses.replace(
+        sim.cfg, commands=dataclasses.replace(sim.cfg.commands, heading_hold=True)), grid=sim.env.grid)
+    key, level, col, origin = jax.random.PRNGKey(3), jnp.int32(0), jnp.int32(1), jnp.zeros(3)
+    info = held._new_info(key, level, col, origin, jnp.float32(0.7))
+    assert float(info.heading) == pytest.approx(0.7) and float(info.command[2]) == pytest.approx(0.0)
+
+    nf = len(sim.robot.feet_sites)
+    readout = SimpleNamespace(base=SimpleNamespace(yaw=jnp.float32(0.2)), foot_force=jnp.zeros((nf, 3)),
+                              joint_vel=jnp.zeros(sim.nj))
+    due = info.replace(command_steps_left=jnp.int32(1))  # the timer resamples at this step
+    args = (jax.random.PRNGKey(4), jax.random.PRNGKey(5), due, readout, jnp.zeros(sim.nj), jnp.float32(0.0))
+    out = held._advance(*args)
+    assert int(out.command_steps_left) > 1  # resampled
+    assert float(out.heading) == pytest.approx(0.7)
+    assert float(out.command[2]) == pytest.approx(0.5 * (0.7 - 0.2), abs=1e-6)  # heading_stiffness 0.5
+    assert float(sim.env._advance(*args).heading) != pytest.approx(0.7)  # unheld: a new heading
+    with pytest.raises(ValueError, match="env.commands.heading_hold"):
+        validate(dataclasses.replace(preset("go1", name="smoke"), env=dataclasses.replace(
+            sim.cfg, commands=dataclasses.replace(sim.cfg.commands, heading=False, heading_hold=True))))
+
 def _base_frame_y(qpos: np.ndarray, points: np.ndarray) -> np.ndarray:
     """[N, K] base-frame y of world points [N, K, 3] relative to the base, with MuJoCo's quaternion maths."""
     out = []

@@ -8,6 +8,7 @@ evaluation compiles.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import math
@@ -55,7 +56,7 @@ def test_report_structure(report, run_dir):
     assert on_disk["robot"] == "go1" and on_disk["method"] == "swaq"
     s = on_disk["settings"]
     assert s["levels"] == [0] and s["episodes_per_tile"] == 1 and s["steps"] == 25
-    assert s["command"] == [0.5, 0.0, 0.0] and s["randomization"] is True
+    assert s["command"] == [0.5, 0.0, 0.0] and s["randomization"] is True and s["hold_heading"] is False
     assert s["num_envs"] == len(C.TERRAIN_TYPES)
 
     assert set(on_disk["results"]) == set(C.TERRAIN_TYPES)
@@ -392,6 +393,23 @@ def test_types_are_parsed_checked_against_the_grid_and_laid_out():
     with_video = ET.env_layout(cols, [6], 2, ("slope_up", 6), ["stairs_up"])
     assert with_video.n_stat == 2 and len(with_video.rows) == 3 and with_video.video_index == 2
 
+
+
+def test_the_eval_command_is_a_fixed_forward_walk_or_holds_the_spawn_heading():
+    """`eval_env_config`: v_x fixed, v_y and the yaw rate 0, no heading steering; with
+    `hold_heading` the yaw rate steers to the spawn heading (held, never redrawn) within the
+    training's yaw-rate range, at its stiffness. Either way the config validates."""
+    from swaqjax.eval.tiles import eval_env_config
+
+    env = C.preset("g1").env
+    plain = eval_env_config(env, 0.5, 20.0).commands
+    assert (plain.lin_vel_x, plain.lin_vel_y, plain.ang_vel_yaw) == ((0.5, 0.5), (0.0, 0.0), (0.0, 0.0))
+    assert not plain.heading and not plain.heading_hold and plain.zero_below == 0.0
+    held = eval_env_config(env, 0.5, 20.0, hold_heading=True).commands
+    assert held.heading and held.heading_hold and held.ang_vel_yaw == env.commands.ang_vel_yaw != (0.0, 0.0)
+    assert held.heading_stiffness == env.commands.heading_stiffness and held.lin_vel_x == (0.5, 0.5)
+    for commands in (plain, held):
+        C.validate(dataclasses.replace(C.preset("g1"), env=dataclasses.replace(env, commands=commands)))
 
 def test_wilson_interval_against_hand_computed_values():
     # 5 of 10: centre 0.5, half-width 1.96 * sqrt(0.025 + 0.0096) / 1.384 = 0.2634

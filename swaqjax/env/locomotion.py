@@ -171,7 +171,7 @@ class LocomotionEnv(Env):
         """The task state of a fresh episode whose robot spawned at `origin` facing `yaw` [rad]."""
         k_cmd, k_phase, k_push, k_dom, k_next = jax.random.split(key, 5)
         r = self.cfg.randomization
-        heading = cmd.sample_heading(jax.random.fold_in(k_cmd, 1))
+        heading = yaw if self.cfg.commands.heading_hold else cmd.sample_heading(jax.random.fold_in(k_cmd, 1))
         return LocoInfo(
             rng=k_next,
             step=jnp.zeros((), jnp.int32),
@@ -398,7 +398,8 @@ class LocomotionEnv(Env):
         resample = info.command_steps_left <= 1
         contact = s.foot_force[:, 2] > 1.0
         command = jnp.where(resample, cmd.sample_command(k_cmd, self.cfg.commands), info.command)
-        heading = jnp.where(resample, cmd.sample_heading(jax.random.fold_in(k_cmd, 1)), info.heading)
+        heading = info.heading if self.cfg.commands.heading_hold else jnp.where(
+            resample, cmd.sample_heading(jax.random.fold_in(k_cmd, 1)), info.heading)
         return info.replace(
             rng=k_next,
             step=info.step + 1,

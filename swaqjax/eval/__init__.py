@@ -22,6 +22,11 @@ follows is ignored). Per episode:
   distance  the largest xy distance from the spawn point reached during the episode;
   time      how long the episode lasted (max_seconds if it did not end).
 
+The command is v_x = `--command`, v_y = 0 and a yaw rate of 0, so a policy that drifts in yaw
+walks a curve (and on a slope may turn and come back); `--hold-heading` steers the yaw rate back
+to each robot's spawn heading every step instead, as training's heading commands do, which
+measures climbing apart from the drift.
+
 Rates and means are over the episodes of a (type, level) tile, each episode weighted equally.
 Observation noise and domain randomisation (with pushes) are those of training unless
 `--no-randomization` (which disables randomisation and pushes; noise stays as trained).

@@ -55,6 +55,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--command", type=float, default=DEFAULT_COMMAND, help="forward velocity command v_x [m/s]")
     p.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS, help="episode length [s]")
     p.add_argument("--no-randomization", action="store_true", help="disable domain randomisation and pushes")
+    p.add_argument("--hold-heading", action="store_true",
+                   help="steer the yaw-rate command back to each robot's spawn heading every step, as training's "
+                        "heading commands do, instead of a fixed 0 (climbing measured apart from yaw drift)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--video", help="render one episode to this mp4")
     p.add_argument("--video-tile", help="TYPE:LEVEL of the video (default stairs_up at the middle evaluated level)")
@@ -83,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             randomization=not args.no_randomization,
             seed=args.seed, video=args.video, video_tile=args.video_tile, frames_png=args.frames, plots=not args.no_plots,
             out_dir=args.out, overrides=args.overrides, log=lambda s: print(s, file=sys.stderr), policy=args.policy,
-            stochastic=args.stochastic, max_action_std=args.max_action_std)
+            stochastic=args.stochastic, max_action_std=args.max_action_std, hold_heading=args.hold_heading)
     except (FileNotFoundError, CheckpointError, ValueError, CapacityOverflow) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -52,7 +52,7 @@ _CACHE: dict[tuple, _Prepared] = {}
 
 
 def _prepare(cfg: C.TrainConfig, command: float, max_seconds: float, randomization: bool,
-             num_envs: int, sample: float | None = None) -> _Prepared:
+             num_envs: int, sample: float | None = None, hold_heading: bool = False) -> _Prepared:
     """Trainer, eval env (for at most `num_envs` envs: MJX-Warp sizes its contact array by them)
     and the jitted rollout; the last one is kept, so evaluating several checkpoints of one run
     (or the same one twice) in one process compiles once."""
@@ -60,11 +60,12 @@ def _prepare(cfg: C.TrainConfig, command: float, max_seconds: float, randomizati
 
     device = jax.local_devices()[0]
     key = (json.dumps(C.to_dict(cfg), sort_keys=True), float(command), float(max_seconds), bool(randomization),
-           str(device), int(num_envs), sample)
+           str(device), int(num_envs), sample, bool(hold_heading))
     if key in _CACHE:
         return _CACHE[key]
     tr = build_trainer(cfg, devices=[device])
-    env_cfg = dataclasses.replace(eval_env_config(cfg.env, command, max_seconds, randomization), num_envs=num_envs)
+    env_cfg = dataclasses.replace(eval_env_config(cfg.env, command, max_seconds, randomization, hold_heading),
+                                  num_envs=num_envs)
     env = LocomotionEnv(tr.env.robot, env_cfg, grid=tr.env.grid)
     steps = max(int(round(max_seconds / env.dt)), 1)
     run = _Segmented(env, tr.policy.actor, tr.policy.method, steps, sample=sample)
@@ -186,6 +187,7 @@ def evaluate(
     policy: Path | str | None = None,
     stochastic: bool = False,
     max_action_std: float = 0.0,
+    hold_heading: bool = False,
 ) -> dict:
     """Evaluate checkpoint `checkpoint` (latest if None) of `run_dir`; return the eval.json dict.
     (Long for its signature and this docstring; the body is the named steps, in order.)
@@ -206,6 +208,8 @@ def evaluate(
     `stochastic`: actions drawn as in training (mean + std * N(0, 1), what the curriculum
     promotes and demotes on) instead of the deployed mean; `max_action_std` (> 0) bounds each
     joint's std of that draw, as `ppo.max_action_std` would have in training.
+    `hold_heading`: the yaw-rate command steers each robot back to its spawn heading, as
+    training's heading commands do (`eval_env_config`), instead of a fixed 0.
     Raises FileNotFoundError (no run dir), CheckpointError (no config / no checkpoint / no such
     iteration / corrupt checkpoint), ValueError (bad levels, types, episodes, video tile).
     """
@@ -219,7 +223,8 @@ def evaluate(
     rendered = video is not None or frames_png is not None
     vtile = parse_video_tile(video_tile, level_list, num_levels) if rendered else None
 
-    prep = _prepare(src.cfg, command, max_seconds, randomization, max_envs(level_list, episodes_per_tile), sample)
+    prep = _prepare(src.cfg, command, max_seconds, randomization, max_envs(level_list, episodes_per_tile), sample,
+                    hold_heading)
     tr, env = prep.tr, prep.env
     t_built = time.perf_counter()
     actor_vars, n_removed = _deployed_actor(tr, src)
@@ -230,7 +235,7 @@ def evaluate(
     steps = prep.run.num_steps
     log(f"evaluating {src.label} checkpoint {src.iteration}: {len(layout.present)} terrain types x levels "
         f"{level_list} x {episodes_per_tile} episode(s) = {len(layout.rows)} envs, {steps} steps "
-        f"({steps * env.dt:g} s), command v_x = {command:g} m/s, randomization {'on' if randomization else 'off'}, "
+        f"({steps * env.dt:g} s), command v_x = {command:g} m/s{', the spawn heading held' if hold_heading else ''}, randomization {'on' if randomization else 'off'}, "
         f"physics MJX-{env.impl}, {R.actions_text(sample)}")
     stats, frames, alive = _roll_out(prep, actor_vars, layout, seed, num_levels, f"evaluating {src.label}", log)
     t_rolled = time.perf_counter()

@@ -5,7 +5,8 @@ atomically); and `format_report`, the text table the CLI prints.
 eval.json (schema "swaqjax.eval/1"):
     run_dir, policy (the policy folder or null), checkpoint, robot, method, device
     settings: levels, types (evaluated), grid_types (the grid has), episodes_per_tile,
-              command [vx, vy, yaw], max_seconds, steps, ctrl_dt, randomization, noise_level, seed,
+              command [vx, vy, yaw], hold_heading (the yaw rate steered to the spawn heading instead of
+              the command's yaw), max_seconds, steps, ctrl_dt, randomization, noise_level, seed,
               tile_size, success_distance, num_envs
     deployed_policy: actor, method ("policy"), deterministic, params, decoder_params_removed
               (all training-only params: decoder_*, logvar_*), decoder_leaves_in_evaluated_params
@@ -164,6 +165,7 @@ def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_t
         "grid_types": list(grid_types),  # the run's grid has a column of
         "episodes_per_tile": int(episodes_per_tile),
         "command": [float(command), 0.0, 0.0],
+        "hold_heading": bool(env.cfg.commands.heading_hold),  # the yaw rate steered to the spawn heading
         "max_seconds": float(max_seconds),
         "steps": max(int(round(max_seconds / env.dt)), 1),
         "ctrl_dt": env.dt,
@@ -248,7 +250,8 @@ def format_report(report: dict) -> str:
     lines = [
         f"{report['robot']} / {report['method']}, checkpoint {report['checkpoint']} of {report.get('policy') or report['run_dir']} "
         f"({report['device']})",
-        f"command v_x = {s['command'][0]:g} m/s, {s['episodes_per_tile']} episode(s) per tile, {s['max_seconds']:g} s, "
+        f"command v_x = {s['command'][0]:g} m/s{', the spawn heading held' if s.get('hold_heading') else ''}, "
+        f"{s['episodes_per_tile']} episode(s) per tile, {s['max_seconds']:g} s, "
         f"randomization {'on' if s['randomization'] else 'off'}; success = {s['success_distance']:g} m from spawn "
         "before any fall",
     ]

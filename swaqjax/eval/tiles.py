@@ -21,17 +21,19 @@ DEFAULT_NUM_LEVELS = 4  # default --levels: this many levels spread over the gri
 
 
 def eval_env_config(env_cfg: C.EnvConfig, command: float, max_seconds: float,
-                    randomization: bool = True) -> C.EnvConfig:
+                    randomization: bool = True, hold_heading: bool = False) -> C.EnvConfig:
     """The training env config with a fixed forward command (v_x = command, v_y = yaw rate = 0,
-    no heading steering).
+    no heading steering). `hold_heading`: the yaw rate instead steers back to the spawn heading
+    each step (`commands.heading_hold`), at the training's stiffness and within its yaw-rate range.
 
     `zero_below` is set to 0 so a small command is not zeroed; the time limit is stretched to
     `max_seconds` if that is longer, so the first episode is not truncated early. Noise and
     domain randomisation are kept; `randomization=False` disables randomisation and pushes.
     """
     v = float(command)
-    commands = dataclasses.replace(env_cfg.commands, lin_vel_x=(v, v), lin_vel_y=(0.0, 0.0),
-                                   ang_vel_yaw=(0.0, 0.0), zero_below=0.0, heading=False)
+    yaw = env_cfg.commands.ang_vel_yaw if hold_heading else (0.0, 0.0)
+    commands = dataclasses.replace(env_cfg.commands, lin_vel_x=(v, v), lin_vel_y=(0.0, 0.0), ang_vel_yaw=yaw,
+                                   zero_below=0.0, heading=bool(hold_heading), heading_hold=bool(hold_heading))
     physics = dataclasses.replace(env_cfg.physics,
                                   episode_length_s=max(env_cfg.physics.episode_length_s, float(max_seconds)))
     rand = env_cfg.randomization if randomization else dataclasses.replace(env_cfg.randomization, enabled=False)
