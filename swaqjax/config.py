@@ -268,6 +268,10 @@ def _check_physics(p: PhysicsConfig) -> None:
     _require(p.impl in ("auto", "jax", "warp"), "env.physics.impl", "'auto', 'jax' or 'warp'", p.impl)
     _require(p.nconmax >= 0, "env.physics.nconmax", ">= 0 (0: the scene's maximum)", p.nconmax)
     _require(p.njmax >= 0, "env.physics.njmax", ">= 0 (0: the scene's maximum)", p.njmax)
+    _require(p.max_contacts >= 0, "env.physics.max_contacts", ">= 0 (0: every contact slot MJX-JAX allocates)",
+             p.max_contacts)
+    _require(p.max_contacts == 0 or p.impl != "warp", "env.physics.max_contacts",
+             "0 under env.physics.impl=warp (MJX-Warp sizes its contacts with env.physics.nconmax)", p.max_contacts)
     _require(p.cone in ("pyramidal", "elliptic"), "env.physics.cone", "'pyramidal' or 'elliptic'", p.cone)
     _require(p.solver_iterations >= 1, "env.physics.solver_iterations", ">= 1", p.solver_iterations)
     _require(p.ls_iterations >= 1, "env.physics.ls_iterations", ">= 1", p.ls_iterations)

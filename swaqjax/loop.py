@@ -207,6 +207,27 @@ def physics_failure_warning(rows: Sequence[dict]) -> str | None:
             "Read physics/failed in metrics.jsonl.")
 
 
+# the share of env-steps whose contacts filled env.physics.max_contacts (`physics/contacts_capped`)
+# in a chunk above which training warns once
+CAPPED_WARN_FRAC = 1e-4
+
+
+def contacts_capped_warning(rows: Sequence[dict], max_contacts: int) -> str | None:
+    """The warning to log when a chunk's rows show more than CAPPED_WARN_FRAC of the env-steps with
+    every contact slot `env.physics.max_contacts` keeps active (its shallowest contacts may have
+    been dropped), else None."""
+    fracs = [r[M.PHYSICS_CONTACTS_CAPPED] for r in rows if r.get(M.PHYSICS_CONTACTS_CAPPED) is not None]
+    frac = float(np.mean(fracs)) if fracs else 0.0
+    if max_contacts <= 0 or frac <= CAPPED_WARN_FRAC:
+        return None
+    return (f"\nwarning: {frac:.2%} of the env-steps of iterations {rows[0]['iteration']}-{rows[-1]['iteration']} "
+            f"had all {max_contacts} contact slots of env.physics.max_contacts active: MJX-JAX may have dropped the "
+            "shallowest contacts there, which makes a foot's contact softer than the scene says. Set "
+            f"env.physics.max_contacts={2 * max_contacts} or more (0 keeps every slot; a new run: the data's shapes "
+            "change), or measure what the terrain needs with `python -m swaqjax.eval RUN --set "
+            "env.physics.max_contacts=0` (its contacts line). Read physics/contacts_capped in metrics.jsonl.")
+
+
 def kept_text(runs: Sequence[Run], saved: int | None, resume_command: str) -> str:
     """What an abort keeps: the checkpoint(s) of iteration `saved`, and how to go on."""
     if saved is None:
@@ -285,12 +306,13 @@ def _record(runs: Sequence[Run], per_run: Sequence[list[dict]]) -> None:
 
 
 def _warn(cfg: C.TrainConfig, runs: Sequence[Run], per_run: Sequence[list[dict]], log: Any) -> None:
-    """The clipped-reward, action-std, physics-failure and mean-beyond-clip warnings, each once per run (naming
+    """The clipped-reward, action-std, physics-failure, mean-beyond-clip and capped-contacts warnings, each once per run (naming
     the run in a group)."""
     initial_std = math.exp(cfg.network.init_log_std)
     checks = {"clipped": clipped_reward_warning,
               "std": lambda rows: action_std_warning(rows, initial_std, cfg.ppo.entropy_coef),
-              "physics": physics_failure_warning, "mean_clip": mean_beyond_clip_warning}
+              "physics": physics_failure_warning, "mean_clip": mean_beyond_clip_warning,
+              "capped": lambda rows: contacts_capped_warning(rows, cfg.env.physics.max_contacts)}
     for r, rows in zip(runs, per_run):
         for name, check in checks.items():
             warning = None if name in r.warned else check(rows)

@@ -16,6 +16,9 @@ Metric keys (what the trainer emits; plots use them):
     iteration, episode/return, episode/length, terrain/mean_level, terrain/max_level,
     terrain/level_<type> (the mean level on each terrain type's columns, e.g. terrain/level_stairs_up),
     tracking/vx_error, physics/failed (share of env-steps whose physics step failed),
+    physics/contacts, physics/contacts_max (the mean and the largest number of contacts active at
+    once, MJX-JAX), physics/contacts_capped (share of env-steps whose contacts filled every slot
+    env.physics.max_contacts keeps: the shallowest may have been dropped),
     reward/<term> (e.g. reward/tracking_lin_vel), loss/total, loss/policy, loss/value, loss/entropy,
     loss/recon, recon/velocity, recon/observation, recon/height_scan, ppo/kl, ppo/learning_rate,
     ppo/zero_reward_frac, policy/action_std (the mean over joints), policy/action_std/<joint> (each
@@ -46,6 +49,11 @@ TERRAIN_MAX_LEVEL = "terrain/max_level"
 TERRAIN_LEVEL_PREFIX = "terrain/level_"  # + a terrain type: the mean level of the envs on that type's columns
 TRACKING_VX_ERROR = "tracking/vx_error"
 PHYSICS_FAILED = "physics/failed"
+PHYSICS_CONTACTS = "physics/contacts"  # the mean over env-steps of the most contacts active in a substep
+PHYSICS_CONTACTS_MAX = "physics/contacts_max"  # the most active at once in any env-step of the iteration
+PHYSICS_CONTACTS_CAPPED = "physics/contacts_capped"  # share of env-steps that filled env.physics.max_contacts
+MAX_SUFFIX = "@max"  # a rollout's per-step reduction of an env metric by max over envs, beside its sum
+MAXED_ENV_METRICS = (PHYSICS_CONTACTS,)  # the env metrics whose maximum is reduced too
 REWARD_PREFIX = "reward/"
 TRACKING_LIN_VEL_REWARD = "reward/tracking_lin_vel"
 LOSS_TOTAL = "loss/total"

@@ -252,6 +252,15 @@ class PhysicsConfig:
     # saved before the field existed (capsules). Twice the contact slots; it changes the MJX
     # data's shapes, so a fork cannot switch it
     sphere_feet: bool = False
+    # MJX-JAX keeps at most this many contacts per condim group, the deepest (MuJoCo's
+    # `max_contact_points` numeric; 0: every slot it allocates, 4 per foot geom and heightfield:
+    # the G1 on sphere feet 32, 141 constraint rows). An inactive slot is padding (a zero row of
+    # the solver), so a cap at or above the most contacts active at once changes nothing but the
+    # rows the constraint and solver stages carry; a step whose kept slots are all active may have
+    # dropped the shallowest (`physics/contacts_capped`, which training warns about and eval
+    # reports). It changes the MJX data's shapes, so a fork cannot switch it. MJX-Warp sizes its
+    # contacts with `nconmax` instead (docs/PERFORMANCE.md, thirty-fourth session)
+    max_contacts: int = 0
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them
     nconmax: int = 0  # contact slots
     njmax: int = 0  # constraint rows

@@ -202,6 +202,9 @@ def env_metrics(sums: dict[str, jax.Array], n: int, dt: float) -> dict[str, jax.
     out["episode/finished"] = done
     out["tracking/vx_error"] = jnp.sum(sums["tracking/vx_error"]) / steps
     out[M.PHYSICS_FAILED] = jnp.sum(sums["physics/failed"]) / steps
+    out[M.PHYSICS_CONTACTS] = jnp.sum(sums[M.PHYSICS_CONTACTS]) / steps
+    out[M.PHYSICS_CONTACTS_MAX] = jnp.max(sums[M.PHYSICS_CONTACTS + M.MAX_SUFFIX])
+    out[M.PHYSICS_CONTACTS_CAPPED] = jnp.sum(sums[M.PHYSICS_CONTACTS_CAPPED]) / steps
     return out
 
 

@@ -3,6 +3,9 @@ MJX-Warp's overflow flags turned into an error that names the size to set. No co
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
+import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
@@ -76,6 +79,45 @@ def test_capacity_bound_is_four_contacts_per_foot_geom(robot, cone, rows_per_con
     # and the contact sensors the foot forces come from, one per foot geom
     sensors = m.sensor_type == mujoco.mjtSensor.mjSENS_CONTACT
     assert sensors.sum() == feet and (m.sensor_dim[sensors] == 4 * 9).all()
+
+
+def test_max_contacts_caps_the_slots_and_rows_and_is_refused_where_it_cannot_work(no_warp):
+    """MJX-JAX keeps the `max_contacts` deepest of a condim group's contacts: the G1 on sphere feet
+    has 32 slots (141 rows); capped at 16, 16 slots and 16 x 4 pyramidal rows plus the limits."""
+    cfg = preset("g1", name="smoke")
+    full = compile_scene(get_robot("g1"), generate(cfg.env.terrain), cfg.env.physics)
+    capped_cfg = apply_overrides(cfg, ["env.physics.max_contacts=16"])
+    capped = compile_scene(get_robot("g1"), generate(cfg.env.terrain), capped_cfg.env.physics)
+    limits = int(full.jnt_limited.sum())
+    assert B.capacity_bound(full) == B.Capacity(32, 4 * 32 + limits)
+    assert B.capacity_bound(capped) == B.Capacity(16, 4 * 16 + limits)
+    assert B.capped_slots(full, 0).shape == (0, 32)
+    np.testing.assert_array_equal(B.capped_slots(capped, 16), np.ones((1, 16), bool))
+    assert B.capped_slots(capped, 40).shape == (0, 16)  # a cap above the slots caps nothing
+    with pytest.raises(ValueError, match=r"env\.physics\.max_contacts = -1 .* >= 0"):
+        validate(apply_overrides(cfg, ["env.physics.max_contacts=-1"]))
+    with pytest.raises(ValueError, match=r"max_contacts .*nconmax"):
+        validate(apply_overrides(cfg, ["env.physics.max_contacts=16", "env.physics.impl=warp"]))
+
+
+def _contacts(dist):
+    c = SimpleNamespace(dist=jnp.asarray(dist, jnp.float32), includemargin=jnp.zeros(len(dist)))
+    return SimpleNamespace(_impl=SimpleNamespace(contact=c))
+
+
+def test_contact_usage_counts_active_contacts_and_flags_a_filled_cap():
+    """Active: distance below the margin (a row the solver uses). A cap is filled when every kept
+    slot of a capped group is active: only then can a contact have been dropped."""
+    groups = np.array([[True, True, True, False, False]])  # slots 0-2: a group capped at 3
+    n, full = B.contact_usage(_contacts([-0.01, -0.02, 0.03, -0.01, 0.5]), groups, 3)
+    assert int(n) == 3 and not bool(full)
+    n, full = B.contact_usage(_contacts([-0.01, -0.02, -0.001, 0.2, 0.5]), groups, 3)
+    assert int(n) == 3 and bool(full)
+    n, full = B.contact_usage(_contacts([-0.01, -0.02, -0.001]), np.zeros((0, 3), bool), 0)
+    assert int(n) == 3 and not bool(full)  # no cap: never filled
+    warp = SimpleNamespace(_impl=SimpleNamespace(contact__worldid=jnp.zeros(4, jnp.int32)))
+    n, full = B.contact_usage(warp, groups, 3)
+    assert int(n) == 0 and not bool(full)  # MJX-Warp: its overflow flags say it instead
 
 
 def test_overflow_flags_raise_with_the_size_to_set():

@@ -72,7 +72,7 @@ def _rollout(robot: str, cone: str, sphere_feet: bool):
         action = action.at[3, j].set(a)
 
     def one(data, _):
-        data, _ = jax.vmap(env._physics)(data, action, info)
+        data, _, _ = jax.vmap(env._physics)(data, action, info)
         sole = jax.vmap(env._feet)(data)[0]
         height = sole[..., 2] - jax.vmap(lambda p: terrain_height(env.terrain, p[:, :2]))(sole)
         return data, (jax.vmap(env._foot_forces)(data), jax.vmap(lambda d: reference_foot_forces(env, d))(data),

@@ -207,7 +207,8 @@ class _LineEnv:
         origin = jnp.array([10.0 * col, 0.0, 0.0])
         info = _Info(origin, jnp.int32(0), 0.15 * (col + 1.0), jnp.where(level > 0, 5 * level, 10**6))
         return _State(_Data(origin), {"policy": jnp.zeros(2)}, info, jnp.bool_(False), jnp.bool_(False),
-                      {"tracking/vx_error": jnp.float32(0.0)})
+                      {"tracking/vx_error": jnp.float32(0.0), "physics/contacts": jnp.float32(0.0),
+                       "physics/contacts_capped": jnp.float32(0.0)})
 
     def step(self, s, action):
         step = s.info.step + 1
@@ -216,8 +217,10 @@ class _LineEnv:
         vx = jnp.where(term, jnp.nan, step.astype(jnp.float32))
         info = s.info.replace(step=jnp.where(term, 0, step), speed=jnp.where(term, 5.0, s.info.speed),
                               fall_at=jnp.where(term, 10**6, s.info.fall_at))
+        # contacts: the step count (0 on the step that resets); every slot of a cap filled at step 7
         return _State(_Data(jnp.where(term, s.info.origin, qpos)), s.obs, info, term, jnp.bool_(False),
-                      {"tracking/vx_error": vx})
+                      {"tracking/vx_error": vx, "physics/contacts": info.step.astype(jnp.float32),
+                       "physics/contacts_capped": (step == 7).astype(jnp.float32)})
 
 
 class _Actor:
@@ -244,10 +247,14 @@ def test_first_episode_bookkeeping():
     np.testing.assert_allclose(st["vx_error"] / st["vx_steps"], [10.5, 2.5, 5.0, 2.5])
     np.testing.assert_allclose(st["distance"], [3.0, 0.6, 1.35, 3.6], rtol=1e-5)  # last step before the end
     np.testing.assert_array_equal(st["alive"], [True, False, False, False])
+    # the first episode's most contacts and capped steps only (a later episode counts up to 15)
+    np.testing.assert_array_equal(st["contacts"], [20, 4, 9, 4])
+    np.testing.assert_array_equal(st["capped"], [True, False, True, False])
     assert frames.shape == (21, 3) and alive.shape == (21,)
     np.testing.assert_array_equal(np.asarray(alive), [True] * 5 + [False] * 16)  # env 1 ends at step 5
     tile = ER._tile_stats(st, np.array([1, 2]), _LineEnv.dt)
     assert tile["success_rate"] == 0.5 and tile["fall_rate"] == 0.5 and tile["vx_error"] == pytest.approx(3.75)
+    assert tile["contacts_max"] == 9 and tile["capped_rate"] == 0.5
 
 
 def test_segmented_rollout_equals_one_scan_and_reports_progress():
@@ -283,7 +290,8 @@ class _ActionEnv(_LineEnv):
 
     def step(self, s, action):
         qpos = s.data.qpos + jnp.array([1.0, 0.0, 0.0]) * jnp.abs(action[0])
-        return _State(_Data(qpos), s.obs, s.info, jnp.bool_(False), jnp.bool_(False), {"tracking/vx_error": 0.0})
+        return _State(_Data(qpos), s.obs, s.info, jnp.bool_(False), jnp.bool_(False),
+                      {"tracking/vx_error": 0.0, "physics/contacts": 0.0, "physics/contacts_capped": 0.0})
 
 
 def test_stochastic_eval_draws_the_training_noise_and_bounds_its_std():
@@ -431,8 +439,10 @@ def test_tile_results_of_evaluated_types_only(report):
     stats = {"success": np.array([True, False, True]), "fell": np.array([False, True, False]),
              "vx_steps": np.full(n, 10), "vx_error": np.full(n, 2.0), "distance": np.full(n, 3.0),
              "steps": np.full(n, 50)}
+    stats.update(contacts=np.array([12, 17, 9]), capped=np.zeros(n, bool))
     results, summary = ER.tile_results(stats, layout, cols, [6], 0.02)
     assert [t for t, r in results.items() if r is not None] == ["stairs_down"]
+    assert summary["overall"]["contacts_max"] == 17  # the most over the tiles' episodes, not a mean
     tile = results["stairs_down"]["6"]
     assert tile["success_rate"] == pytest.approx(2 / 3) and tile["success_ci95"] == ER.wilson_interval(2, 3)
     assert summary["overall"]["episodes"] == 3 and summary["per_type"]["stairs_up"] is None
@@ -443,3 +453,17 @@ def test_tile_results_of_evaluated_types_only(report):
     assert "not evaluated: --types left it out" in text and "95% CI" in text
     lo, hi = tile["success_ci95"]
     assert f"{lo:.2f}-{hi:.2f}" in text
+
+
+def test_contacts_line_says_what_a_cap_must_hold_and_when_it_was_filled():
+    def report(cap, capped_rate, impl="jax"):
+        return {"summary": {"overall": {"contacts_max": 17, "capped_rate": capped_rate}},
+                "settings": {"physics": {"impl": impl, "max_contacts": cap, "contact_slots": 32 if not cap else cap}}}
+
+    assert ER.contacts_lines(report(0, 0.0)) == ["contacts: at most 17 active at once in an episode (of 32 slots)"]
+    (line,) = ER.contacts_lines(report(24, 0.0))
+    assert "max_contacts = 24 filled in 0.0%" in line and "raise it" not in line
+    (line,) = ER.contacts_lines(report(16, 0.25))
+    assert "filled in 25.0%" in line and "raise it" in line
+    assert ER.contacts_lines(report(0, 0.0, impl="warp")) == []  # Warp reports its own overflows
+    assert ER.contacts_lines({"summary": {"overall": {"success_rate": 1.0}}, "settings": {}}) == []  # an old eval.json

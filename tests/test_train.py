@@ -607,6 +607,30 @@ def test_physics_failure_warning_above_one_failed_env_step_in_ten_thousand():
     assert L.physics_failure_warning([{"iteration": 3}]) is None  # a run from before the metric existed
 
 
+def test_contacts_capped_warning_names_the_share_and_a_larger_cap():
+    rows = lambda frac: [{"iteration": 40 + i, "physics/contacts_capped": frac} for i in range(10)]  # noqa: E731
+    w = L.contacts_capped_warning(rows(3e-3), 16)
+    assert w and "0.30% of the env-steps of iterations 40-49" in w and "all 16 contact slots" in w
+    assert "env.physics.max_contacts=32" in w
+    assert L.contacts_capped_warning(rows(5e-5), 16) is None  # rarer than the threshold
+    assert L.contacts_capped_warning(rows(0.5), 0) is None  # no cap: nothing is dropped
+    assert L.contacts_capped_warning([{"iteration": 3}], 16) is None  # a run from before the metric existed
+
+
+def test_env_metrics_reduce_the_contacts_by_mean_and_by_max():
+    """physics/contacts is the mean over env-steps, physics/contacts_max the largest over the
+    iteration's steps (the rollout's per-step max over envs), physics/contacts_capped a share."""
+    n, t = 4, 3  # envs, steps: the rollout's per-step sums [T] over the envs
+    sums = {"episode/done": jnp.zeros(t), "episode/return": jnp.zeros(t), "episode/length": jnp.zeros(t),
+            "episode/terminated": jnp.zeros(t), "tracking/vx_error": jnp.zeros(t), "physics/failed": jnp.zeros(t),
+            "physics/contacts": jnp.array([20.0, 24.0, 28.0]), "physics/contacts@max": jnp.array([6.0, 9.0, 8.0]),
+            "physics/contacts_capped": jnp.array([0.0, 1.0, 2.0])}
+    out = T.env_metrics(sums, n, 0.02)
+    assert float(out["physics/contacts"]) == pytest.approx(6.0)
+    assert float(out["physics/contacts_max"]) == 9.0
+    assert float(out["physics/contacts_capped"]) == pytest.approx(0.25)
+
+
 def test_mean_beyond_clip_is_the_worst_joints_share_and_warned_of_above_half():
     """policy/mean_beyond_clip: per joint the share of the rollout's (step, env) entries whose mean
     action lies beyond the clip, the largest over joints; the warning fires above half, once."""

@@ -13,6 +13,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
+from swaqjax import metrics as M
 from swaqjax.algo.losses import gaussian_log_prob
 from swaqjax.methods import Method, actor_obs
 from swaqjax.types import EnvState, Transition
@@ -53,7 +54,8 @@ def rollout(
     """Collect `num_steps` transitions. Returns (carry after, Transition [T, N], env metric sums [T]).
 
     `env_step` is the batched env step (vmapped over N). The env metrics are reduced on device:
-    each metric summed over envs at every step, so no [T, N] copy is kept.
+    each metric summed over envs at every step, so no [T, N] copy is kept; those of
+    `metrics.MAXED_ENV_METRICS` also by their maximum over envs, under their name + "@max".
     """
 
     def one_step(c: RolloutCarry, _):
@@ -65,6 +67,7 @@ def rollout(
             reward=nxt.reward, terminated=nxt.terminated, truncated=nxt.truncated, target=nxt.target,
         )
         sums = {k: jnp.sum(v) for k, v in nxt.metrics.items()}
+        sums.update({k + M.MAX_SUFFIX: jnp.max(nxt.metrics[k]) for k in M.MAXED_ENV_METRICS if k in nxt.metrics})
         return RolloutCarry(nxt, a_carry, c_carry, nxt.terminated | nxt.truncated, key), (tr, sums)
 
     carry, (traj, sums) = jax.lax.scan(one_step, carry, None, length=num_steps)

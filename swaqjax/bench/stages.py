@@ -27,7 +27,6 @@ ground), one physics step each, not donated (every call starts from the same sta
 
 from __future__ import annotations
 
-import time
 from typing import Any, Callable
 
 import jax
@@ -37,7 +36,7 @@ from swaqjax import config as C
 from swaqjax.bench.ceiling import ceiling_program
 from swaqjax.bench.envs import make_env, reset_batch
 from swaqjax.bench.system import physics_info
-from swaqjax.bench.timing import Timing, log
+from swaqjax.bench.timing import interleaved, log
 
 SETTLE_STEPS = 25  # control steps (0.5 s) of the ceiling's random PD targets before timing
 
@@ -106,31 +105,6 @@ def _same(a, b) -> bool:
     return all(bool(jnp.allclose(getattr(a, f), getattr(b, f), rtol=1e-4, atol=1e-5)) for f in ("qpos", "qvel", "qacc"))
 
 
-def _interleaved(programs: list[Callable], data, reps: int, names: list[str],
-                 what: str) -> tuple[list[Timing], list[Callable]]:
-    """Compile and warm up each program on `data` (a progress line each: a run cut short still
-    says how far it got and what a compile costs), then time them round-robin `reps` times (one
-    call of each per round), so a drift of the machine's speed falls on all of them alike.
-    Returns the timings and the compiled programs."""
-    timings, compiled = [], []
-    for i, (fn, name) in enumerate(zip(programs, names), start=1):
-        t0 = time.perf_counter()
-        c = fn.lower(data).compile()
-        compile_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        jax.block_until_ready(c(data))
-        timings.append(Timing(compile_s, time.perf_counter() - t0, []))
-        compiled.append(c)
-        log(f"{what}: {i}/{len(programs)} compiled ({name}: {compile_s:.1f} s, its first call "
-            f"{timings[-1].warmup_s:.3f} s)")
-    for _ in range(max(int(reps), 2)):
-        for c, t in zip(compiled, timings):
-            t0 = time.perf_counter()
-            jax.block_until_ready(c(data))
-            t.times.append(time.perf_counter() - t0)
-    return timings, compiled
-
-
 def bench_stages(cfg: C.TrainConfig, num_envs: int, reps: int = 3, seed: int = 0,
                  settle: int = SETTLE_STEPS) -> dict[str, Any]:
     """One physics step of `num_envs` envs cut into its stages (module docstring), as a result
@@ -151,7 +125,7 @@ def bench_stages(cfg: C.TrainConfig, num_envs: int, reps: int = 3, seed: int = 0
     log(f"{what}: compiling {len(programs)} programs (each prefix of the step, and mjx.step), then "
         f"{max(reps, 2)} interleaved rounds")
     labels = [f"up to {name}" for name in names] + ["mjx.step"]
-    timings, compiled = _interleaved(programs, data, reps, labels, what)
+    timings, compiled = interleaved([(fn, data) for fn in programs], reps, labels, what)
     medians = [t.median for t in timings[:-1]]
     step_t = timings[-1]
     matches = _same(compiled[-2](data), compiled[-1](data))

@@ -47,6 +47,31 @@ class Timing:
         return {"median": work / self.median, "min": work / max(self.times), "max": work / min(self.times)}
 
 
+def interleaved(calls: Sequence[tuple[Callable, Any]], reps: int, names: Sequence[str],
+                what: str) -> tuple[list[Timing], list[Callable]]:
+    """Compile and warm up each `(jitted fn, its one argument)` of `calls` (a progress line each:
+    a run cut short still says how far it got and what a compile costs), then time them
+    round-robin `reps` times (one call of each per round), so a drift of the machine's speed
+    falls on all of them alike. Returns the timings and the compiled programs."""
+    timings, compiled = [], []
+    for i, ((fn, arg), name) in enumerate(zip(calls, names), start=1):
+        t0 = time.perf_counter()
+        c = fn.lower(arg).compile()
+        compile_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        jax.block_until_ready(c(arg))
+        timings.append(Timing(compile_s, time.perf_counter() - t0, []))
+        compiled.append(c)
+        log(f"{what}: {i}/{len(calls)} compiled ({name}: {compile_s:.1f} s, its first call "
+            f"{timings[-1].warmup_s:.3f} s)")
+    for _ in range(max(int(reps), 2)):
+        for c, t, (_, arg) in zip(compiled, timings, calls):
+            t0 = time.perf_counter()
+            jax.block_until_ready(c(arg))
+            t.times.append(time.perf_counter() - t0)
+    return timings, compiled
+
+
 def measure(fn: Callable, args: tuple, reps: int, carry: Callable[[Any], Any] | None, what: str,
             ) -> tuple[Any, tuple, Timing, Any]:
     """Compile `fn` (a `jax.jit` function) for `args`, warm it up with one call, then time `reps`.

@@ -172,6 +172,38 @@ def capacity_bound(m: mujoco.MjModel) -> Capacity:
     return Capacity(int(d._impl.contact.dist.shape[0]), int(d._impl.efc_force.shape[0]))
 
 
+MAX_CONTACTS_NUMERIC = "max_contact_points"  # the MJCF numeric MJX-JAX reads (`env.physics.max_contacts`)
+
+
+def capped_slots(m: mujoco.MjModel, max_contacts: int) -> np.ndarray:
+    """[G, ncon] bool: the contact slots of each condim group that `max_contacts` caps (MJX-JAX
+    keeps the `max_contacts` deepest contacts of each group of contacts that share a condim: a
+    group of exactly that many slots is counted as capped). [0, ncon] without a cap or contacts."""
+    from mujoco.mjx._src.collision_driver import make_condim
+
+    dims = make_condim(m)
+    if max_contacts <= 0:
+        return np.zeros((0, dims.size), bool)
+    groups = [dims == c for c in np.unique(dims) if np.sum(dims == c) == max_contacts]
+    return np.array(groups, bool).reshape(len(groups), dims.size)
+
+
+def contact_usage(data: mjx.Data, capped: np.ndarray, max_contacts: int) -> tuple[jax.Array, jax.Array]:
+    """([] int32 contacts active in one env's `data` (distance below the contact's margin: a row
+    the solver uses), [] bool: every kept slot of a capped group is active, so its shallowest
+    contacts may have been dropped (`capped`, `max_contacts`: `capped_slots`)). MJX-Warp data
+    (whose contacts all envs share, and whose overflow `check_overflow` reports): zeros."""
+    impl = data._impl
+    if hasattr(impl, "contact__worldid"):
+        return jnp.zeros((), jnp.int32), jnp.zeros((), bool)
+    c = impl.contact
+    active = c.dist < c.includemargin  # [ncon]
+    full = jnp.zeros((), bool)
+    for group in capped:
+        full = full | (jnp.sum(active[np.flatnonzero(group)]) >= max_contacts)
+    return jnp.sum(active).astype(jnp.int32), full
+
+
 def put_model(m: mujoco.MjModel, impl: str) -> mjx.Model:
     """`mjx.put_model(m, impl=impl)`; a Warp model prints (and flags) capacity overflows only."""
     mx = mjx.put_model(m, impl=impl)

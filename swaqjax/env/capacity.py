@@ -49,7 +49,7 @@ def measure_capacity(env: Any, num_envs: int, steps: int, seed: int = 0, level: 
     def one(carry, _):
         data, key = carry
         key, k = jax.random.split(key)
-        data, _ = jax.vmap(env._physics)(data, jax.random.normal(k, (n, env.action_size)), state.info)
+        data, _, _ = jax.vmap(env._physics)(data, jax.random.normal(k, (n, env.action_size)), state.info)
         return (data, key), usage(data, n)
 
     (data, _), (contacts, rows) = jax.jit(lambda d, key: jax.lax.scan(one, (d, key), None, length=k))(state.data, k_act)

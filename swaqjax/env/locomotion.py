@@ -50,6 +50,8 @@ METRIC_KEYS = tuple(f"reward/{k}" for k in ALL_REWARD_TERMS) + (
     "episode/truncated",
     "tracking/vx_error",
     "physics/failed",
+    "physics/contacts",  # the most contacts active at once in the step's substeps (0 on MJX-Warp)
+    "physics/contacts_capped",  # 1: a substep filled every slot env.physics.max_contacts kept
 )
 
 
@@ -248,12 +250,19 @@ class LocomotionEnv(Env):
         """[nj] rad: the PD law's joint targets q0 + action_scale * action (`action` clipped)."""
         return jnp.asarray(self.em.default_pose) + self.robot.action_scale * action
 
-    def _physics(self, data: mjx.Data, action: jax.Array, info: LocoInfo) -> tuple[mjx.Data, jax.Array]:
-        """Four PD substeps; returns the new data and the last substep's torques [nj]."""
+    def _physics(self, data: mjx.Data, action: jax.Array,
+                 info: LocoInfo) -> tuple[mjx.Data, jax.Array, tuple[jax.Array, jax.Array]]:
+        """Four PD substeps: (the new data, the last substep's torques [nj], (the most contacts
+        active in one substep [] int32, whether a substep filled every slot `env.physics.max_contacts`
+        kept [] bool): `backend.contact_usage`)."""
         model, targets = dr.apply_domain(self.em.mjx_model, info.domain), self.pd_targets(action)
-        data, taus = jax.lax.scan(lambda d, _: self.pd_substep(model, d, targets, info.domain), data, None,
-                                  length=self.cfg.physics.substeps)
-        return data, taus[-1]
+
+        def substep(d, _):
+            d, tau = self.pd_substep(model, d, targets, info.domain)
+            return d, (tau, backend.contact_usage(d, self.em.capped_slots, self.em.max_contacts))
+
+        data, (taus, (active, capped)) = jax.lax.scan(substep, data, None, length=self.cfg.physics.substeps)
+        return data, taus[-1], (jnp.max(active), jnp.any(capped))
 
     def pd_substep(self, model: mjx.Model, data: mjx.Data, targets: jax.Array,
                    dom: DomainParams) -> tuple[mjx.Data, jax.Array]:
@@ -304,7 +313,7 @@ class LocomotionEnv(Env):
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
         """One control step of one env: the five phases of the module docstring."""
         action, data, info = self.pre_physics(state, action)
-        data, tau = self._physics(data, action, info)
+        data, tau, (contacts, capped) = self._physics(data, action, info)
         s = self._readout(data)
         terminated, truncated = self._episode_end(s, info)
         reward, weighted = self._reward(s, info, action, tau, terminated)
@@ -329,6 +338,8 @@ class LocomotionEnv(Env):
             "episode/truncated": truncated.astype(jnp.float32),
             "tracking/vx_error": jnp.abs(info.command[0] - s.base.lin_vel[0]),
             "physics/failed": (~s.valid).astype(jnp.float32),
+            "physics/contacts": contacts.astype(jnp.float32),
+            "physics/contacts_capped": capped.astype(jnp.float32),
         })
         return EnvState(data=data, obs=obs, reward=reward, terminated=terminated, truncated=truncated,
                         target=target, metrics=metrics, info=new_info)

@@ -22,7 +22,7 @@ import numpy as np
 from mujoco import mjx
 
 from swaqjax.settings import PhysicsConfig
-from swaqjax.env.backend import Capacity, capacity_bound, put_model
+from swaqjax.env.backend import MAX_CONTACTS_NUMERIC, Capacity, capacity_bound, capped_slots, put_model
 from swaqjax.robots import load_spec
 from swaqjax.robots.collision import add_leg_capsules, set_contact_timeconst, sphere_feet
 from swaqjax.robots.spec import RobotSpec
@@ -45,6 +45,8 @@ class EnvModel:
     impl: str  # "jax" or "warp" (resolved, never "auto")
     capacity: Capacity  # MJX-Warp contact slots / constraint rows per env
     capacity_bound: Capacity  # the most this scene can produce per env (the JAX impl's static sizes)
+    max_contacts: int  # env.physics.max_contacts (0: no cap)
+    capped_slots: np.ndarray  # [G, ncon] bool: the contact slots of each group the cap cuts (backend.capped_slots)
     qpos_adr: np.ndarray  # [nj] qpos index of each actuated joint
     dof_adr: np.ndarray  # [nj] qvel index of each actuated joint
     base_body: int
@@ -101,6 +103,8 @@ def scene_spec(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -> t
         # constraint row per contact instead of a pyramid's four; the feet's time constant
         add_leg_capsules(spec, robot, condim=1, timeconst=physics.contact_timeconst)
     add_contact_sensors(spec, feet)
+    if physics.max_contacts:
+        spec.add_numeric(name=MAX_CONTACTS_NUMERIC, data=[physics.max_contacts])
     return spec, robot
 
 
@@ -134,6 +138,9 @@ def build_env_model(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig)
     `physics.impl` must be resolved ("jax" or "warp", see `backend.resolve_impl`)."""
     if physics.impl not in ("jax", "warp"):
         raise ValueError(f"build_env_model: physics.impl = {physics.impl!r}; resolve it first (backend.resolve_impl)")
+    if physics.impl == "warp" and physics.max_contacts:
+        raise ValueError(f"env.physics.max_contacts = {physics.max_contacts} caps MJX-JAX's contacts; MJX-Warp sizes "
+                         "them with env.physics.nconmax: set env.physics.max_contacts=0 (or env.physics.impl=jax)")
     spec, robot = scene_spec(robot, grid, physics)  # robot: its feet's geoms as the scene names them
     m = _compile(spec, physics)
 
@@ -166,6 +173,8 @@ def build_env_model(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig)
         impl=physics.impl,
         capacity=capacity,
         capacity_bound=bound,
+        max_contacts=int(physics.max_contacts),
+        capped_slots=capped_slots(m, physics.max_contacts),
         qpos_adr=np.array([m.jnt_qposadr[j] for j in joints], np.int32),
         dof_adr=np.array([m.jnt_dofadr[j] for j in joints], np.int32),
         base_body=oid(mujoco.mjtObj.mjOBJ_BODY, robot.base_body),

@@ -12,9 +12,12 @@ eval.json (schema "swaqjax.eval/1"):
               (all training-only params: decoder_*, logvar_*), decoder_leaves_in_evaluated_params
               (training-only submodules left: 0), matches_complexity
     results: {type: {level (str): {success_rate, success_ci95 [lo, hi] (Wilson), fall_rate,
-              vx_error, distance, time_s, episodes, col}} | null if the grid has no column of that
-              type or it was not among `settings.types`}
-    summary: {"per_type": {type: same stats averaged over the levels}, "overall": {...}}
+              vx_error, distance, time_s, episodes, contacts_max (the most contacts active at once
+              in an episode, MJX-JAX), capped_rate (share of episodes that filled
+              settings.physics.max_contacts), col}} | null if the grid has no column of that type or
+              it was not among `settings.types`}
+    summary: {"per_type": {type: same stats averaged over the levels (contacts_max: the most)},
+              "overall": {...}}
     training: iterations_trained, last_iteration, peak_mean_level, vx_error_last100,
               final_return, final_return_iteration, peak_return (null: no metrics.jsonl)
     complexity: swaqjax.complexity.network_complexity for the run's robot/method/network
@@ -84,6 +87,8 @@ def _tile_stats(st: dict[str, np.ndarray], idx: np.ndarray, dt: float) -> dict[s
         "distance": float(np.mean(st["distance"][idx])),
         "time_s": float(np.mean(st["steps"][idx]) * dt),
         "episodes": int(idx.size),
+        "contacts_max": int(np.max(st["contacts"][idx])) if idx.size else 0,
+        "capped_rate": float(np.mean(st["capped"][idx])) if idx.size else 0.0,
     }
 
 
@@ -96,6 +101,8 @@ def _average(stats: Sequence[dict]) -> dict[str, Any] | None:
         vals = [s[k] for s in stats if s[k] is not None]
         out[k] = float(np.mean(vals)) if vals else None
     out["episodes"] = int(sum(s["episodes"] for s in stats))
+    out["contacts_max"] = max(s.get("contacts_max", 0) for s in stats)  # the most over the tiles, not a mean
+    out["capped_rate"] = float(np.mean([s.get("capped_rate", 0.0) for s in stats]))
     return out
 
 
@@ -177,7 +184,8 @@ def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_t
         "num_envs": int(num_envs),
         "overrides": list(overrides),
         "physics": {"solver_iterations": cfg.env.physics.solver_iterations,
-                    "ls_iterations": cfg.env.physics.ls_iterations, "impl": env.impl},
+                    "ls_iterations": cfg.env.physics.ls_iterations, "impl": env.impl,
+                    "max_contacts": env.em.max_contacts, "contact_slots": env.em.capacity_bound.nconmax},
     }
 
 
@@ -242,6 +250,22 @@ def json_safe(x: Any) -> Any:
         return float(x) if math.isfinite(x) else None
     return x
 
+def contacts_lines(report: dict) -> list[str]:
+    """The report's contacts line: the most contacts active at once (what env.physics.max_contacts
+    must hold) and, under a cap, the share of episodes that filled it. None for an eval.json
+    written before these fields, or on MJX-Warp (which reports its own overflows)."""
+    overall, phys = report["summary"]["overall"], report["settings"].get("physics", {})
+    if not overall or "contacts_max" not in overall or phys.get("impl") == "warp":
+        return []
+    cap, slots = phys.get("max_contacts", 0), phys.get("contact_slots")
+    text = (f"contacts: at most {overall['contacts_max']} active at once in an episode"
+            f"{f' (of {slots} slots)' if slots and not cap else ''}")
+    if cap:
+        text += (f"; env.physics.max_contacts = {cap} filled in {overall['capped_rate']:.1%} of the tiles' episodes"
+                 + (" (the shallowest contacts may have been dropped: raise it)" if overall["capped_rate"] > 0 else ""))
+    return [text]
+
+
 def format_report(report: dict) -> str:
     """The per-type x level table, the training summary and the complexity numbers."""
     s = report["settings"]
@@ -283,6 +307,7 @@ def format_report(report: dict) -> str:
     if report["summary"]["overall"]:
         lines.append("-" * len(head))
         lines.append(row("all", "", report["summary"]["overall"]))
+    lines += contacts_lines(report)
     tr = report["training"]
     lines.append("")
     if tr is None:

@@ -1,6 +1,7 @@
 """The eval rollout: the DEPLOYED policy (`actor.apply(..., method="policy")`, mean actions) on
 N envs in parallel, each env's FIRST episode reduced to `_Stats` as it runs (success, fall,
-steps, |v_x - command| sum, largest distance from spawn), plus the qpos of one env for a video.
+steps, |v_x - command| sum, largest distance from spawn, the most contacts active at once and
+whether they filled `env.physics.max_contacts`), plus the qpos of one env for a video.
 With `sample` (eval --stochastic) the actions are drawn as in training instead, mean + std * N(0, 1)
 with each joint's std bounded by `sample` (math.inf: the policy's own): what the curriculum sees.
 
@@ -34,6 +35,8 @@ class _Stats(NamedTuple):
     vx_error: jax.Array  # [N] sum of |v_x - command| over them (finite values only)
     vx_steps: jax.Array  # [N] int32 steps summed in vx_error (a NaN blow-up's last step is left out)
     distance: jax.Array  # [N] max xy distance from the spawn point
+    contacts: jax.Array  # [N] int32 the most contacts active at once (MJX-JAX; 0 on MJX-Warp)
+    capped: jax.Array  # [N] bool: a step filled every slot env.physics.max_contacts keeps
 
 
 def _action(out: Any, key: jax.Array, sample: float | None) -> jax.Array:
@@ -58,7 +61,8 @@ def _rollout_parts(env: LocomotionEnv, actor: Any, method: Any, sample: float | 
         n = keys.shape[0]
         zeros = jnp.zeros((n,), jnp.float32)
         count = jnp.zeros((n,), jnp.int32)
-        stats = _Stats(jnp.ones((n,), bool), jnp.zeros((n,), bool), jnp.zeros((n,), bool), count, zeros, count, zeros)
+        no = jnp.zeros((n,), bool)
+        stats = _Stats(jnp.ones((n,), bool), no, no, count, zeros, count, zeros, count, no)
         noise_key = jax.random.fold_in(keys[0], 1)
         return state, actor.initialize_carry(n), jnp.ones((n,), bool), stats, noise_key, state.info.origin[:, :2]
 
@@ -86,6 +90,9 @@ def _rollout_parts(env: LocomotionEnv, actor: Any, method: Any, sample: float | 
                 vx_error=st.vx_error + jnp.where(vx_ok, vx, 0.0),
                 vx_steps=st.vx_steps + vx_ok.astype(jnp.int32),
                 distance=jnp.where(moving, jnp.maximum(st.distance, dist), st.distance),
+                contacts=jnp.where(st.alive, jnp.maximum(st.contacts, nxt.metrics[M.PHYSICS_CONTACTS].astype(jnp.int32)),
+                                   st.contacts),
+                capped=st.capped | (st.alive & (nxt.metrics[M.PHYSICS_CONTACTS_CAPPED] > 0)),
             )
             return (nxt, a_carry, done, new, key), (nxt.data.qpos[video_index], new.alive[video_index])
 
