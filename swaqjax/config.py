@@ -272,6 +272,10 @@ def _check_physics(p: PhysicsConfig) -> None:
              p.max_contacts)
     _require(p.max_contacts == 0 or p.impl != "warp", "env.physics.max_contacts",
              "0 under env.physics.impl=warp (MJX-Warp sizes its contacts with env.physics.nconmax)", p.max_contacts)
+    _require(p.hfield_sphere in ("prisms", "nearest"), "env.physics.hfield_sphere", "'prisms' or 'nearest'",
+             p.hfield_sphere)
+    _require(p.hfield_sphere == "prisms" or p.impl != "warp", "env.physics.hfield_sphere",
+             "'prisms' under env.physics.impl=warp (MuJoCo Warp runs its own colliders)", p.hfield_sphere)
     _require(p.cone in ("pyramidal", "elliptic"), "env.physics.cone", "'pyramidal' or 'elliptic'", p.cone)
     _require(p.solver_iterations >= 1, "env.physics.solver_iterations", ">= 1", p.solver_iterations)
     _require(p.ls_iterations >= 1, "env.physics.ls_iterations", ">= 1", p.ls_iterations)

@@ -222,9 +222,9 @@ def contacts_capped_warning(rows: Sequence[dict], max_contacts: int) -> str | No
         return None
     return (f"\nwarning: {frac:.2%} of the env-steps of iterations {rows[0]['iteration']}-{rows[-1]['iteration']} "
             f"had all {max_contacts} contact slots of env.physics.max_contacts active: MJX-JAX may have dropped the "
-            "shallowest contacts there, which makes a foot's contact softer than the scene says. Set "
-            f"env.physics.max_contacts={2 * max_contacts} or more (0 keeps every slot; a new run: the data's shapes "
-            "change), or measure what the terrain needs with `python -m swaqjax.eval RUN --set "
+            "shallowest contacts there (fewer contact points than the scene makes, so other contact forces than "
+            f"uncapped). Set env.physics.max_contacts={2 * max_contacts} or more (0 keeps every slot; a new run: the "
+            "data's shapes change), or measure what the terrain needs with `python -m swaqjax.eval --run RUN --set "
             "env.physics.max_contacts=0` (its contacts line). Read physics/contacts_capped in metrics.jsonl.")
 
 

@@ -261,6 +261,14 @@ class PhysicsConfig:
     # reports). It changes the MJX data's shapes, so a fork cannot switch it. MJX-Warp sizes its
     # contacts with `nconmax` instead (docs/PERFORMANCE.md, thirty-fourth session)
     max_contacts: int = 0
+    # how a sphere collides with the terrain heightfield on MJX-JAX: "prisms" (MJX's and MuJoCo's:
+    # the sphere against each cell's prisms, up to 4 nearly coincident contacts where it is near
+    # a cell's edge) or "nearest" (one contact, at the nearest point of the same triangulated
+    # surface; env/terrain_contact.py). "nearest" caps the contacts at one per foot sphere
+    # (max_contact_points; `max_contacts` 0: their number), the G1 on sphere feet 8 slots and
+    # 45 constraint rows. A config saved before the field keeps "prisms"; it changes the MJX
+    # data's shapes, so a fork cannot switch it (docs/PERFORMANCE.md, thirty-fourth session)
+    hfield_sphere: str = "prisms"
     # MJX-Warp buffers per env (0: the scene's maximum, env/backend.py); the JAX impl ignores them
     nconmax: int = 0  # contact slots
     njmax: int = 0  # constraint rows

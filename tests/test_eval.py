@@ -467,3 +467,7 @@ def test_contacts_line_says_what_a_cap_must_hold_and_when_it_was_filled():
     assert "filled in 25.0%" in line and "raise it" in line
     assert ER.contacts_lines(report(0, 0.0, impl="warp")) == []  # Warp reports its own overflows
     assert ER.contacts_lines({"summary": {"overall": {"success_rate": 1.0}}, "settings": {}}) == []  # an old eval.json
+    nearest = report(8, 0.0)
+    nearest["settings"]["physics"]["hfield_sphere"] = "nearest"
+    (line,) = ER.contacts_lines(nearest)  # one slot a foot sphere: no cap to fill or raise
+    assert "hfield_sphere = nearest: one a foot sphere, 8 slots" in line and "filled" not in line

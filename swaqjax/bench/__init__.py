@@ -42,7 +42,7 @@ bound, capacity, suggested; defaults N = 256, K = 200 on a GPU).
 JSON top level: command, robot, method, preset, system {device_kind, backend, platform,
 num_local_devices, jax, jaxlib, mujoco, mujoco_mjx, warp, python, host, time, env_vars},
 physics {impl, solver_iterations, ls_iterations, substeps, sim_dt, ctrl_dt, cone, sphere_feet,
-leg_collisions, max_contacts} (of the first impl), impl (the impls measured, "auto" resolved), overrides (--set), seed, num_envs [N...],
+leg_collisions, max_contacts, hfield_sphere} (of the first impl), impl (the impls measured, "auto" resolved), overrides (--set), seed, num_envs [N...],
 steps (K), iterations, reps, compile_cache, warp_cache, notes [...], complete (false while
 phases remain: the file is rewritten after each phase), results [...], table (the printed
 text); `all` adds summary [per N and impl: rates and the env/ceiling, train/env, rollout/env

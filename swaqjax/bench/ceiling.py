@@ -10,11 +10,11 @@ import jax
 import jax.numpy as jnp
 
 from swaqjax import config as C
-from swaqjax._mjx import mjx
 from swaqjax.bench.envs import make_env, reset_batch
 from swaqjax.bench.system import physics_info
 from swaqjax.bench.timing import device_memory, measure, step_rates
 from swaqjax.bench.warp_stats import kernel_cache_entries, warp_capacity, warp_results
+from swaqjax.env.mjx_stages import step_function
 
 TARGET_NOISE = 0.25  # [rad] ceiling: joint targets q0 + TARGET_NOISE * N(0, 1)
 
@@ -29,12 +29,13 @@ def _model_info(mj_model) -> dict[str, Any]:
 def ceiling_program(em, n: int, k: int, substeps: int) -> Callable:
     """(data [N], key) -> (data, key) after `k` control steps of `n` robots: each draws PD targets
     q* = q0 + TARGET_NOISE N(0, 1) held for the step, and each of its `substeps` physics steps
-    recomputes tau = clip(kp (q* - q) - kd qdot, +-effort) (nominal gains) before `mjx.step`."""
+    recomputes tau = clip(kp (q* - q) - kd qdot, +-effort) (nominal gains) before the env's
+    physics step (`mjx.step`, or with its `hfield_sphere` collider)."""
     model = em.mjx_model
     q0 = jnp.asarray(em.default_pose)
     kp, kd, effort = jnp.asarray(em.kp), jnp.asarray(em.kd), jnp.asarray(em.effort_limit)
     qadr, dadr = jnp.asarray(em.qpos_adr), jnp.asarray(em.dof_adr)
-    vstep = jax.vmap(mjx.step, in_axes=(None, 0))
+    vstep = jax.vmap(step_function(em.hfield_sphere), in_axes=(None, 0))
 
     def control_step(c, _):
         d, key = c

@@ -1,26 +1,18 @@
 """The `stages` command: where one MJX-JAX physics step's time goes.
 
-`mjx.step` (JAX impl, Euler integrator) is `forward` then `euler`; `STAGES` cuts it into six
-consecutive parts, in its own order:
-
-* `position` -- kinematics, com_pos, camlight, tendon, crb, tendon_armature, factor_m (the mass
-  matrix and its factorisation);
-* `collision` -- `collision_driver.collision` (every colliding geom pair, here the feet against
-  the heightfield's prisms);
-* `constraint` -- make_constraint (the Jacobian rows of contacts and joint limits),
-  transmission, sensor_pos;
-* `velocity` -- fwd_velocity (com_vel, passive, rne), sensor_vel, fwd_actuation,
-  fwd_acceleration;
-* `solver` -- `solver.solve` (the constraint solver's `opt.iterations` / `ls_iterations`);
-* `integrate` -- sensor_acc and `euler`.
+`mjx.step` (JAX impl, Euler integrator) cut into its six consecutive stages in its own order
+(position, collision, constraint, velocity, solver, integrate: `swaqjax.env.mjx_stages`, whose
+docstring says what each holds), with the collision stage the config's
+`env.physics.hfield_sphere` picks (MJX's, or env/terrain_contact.py's one contact per sphere).
 
 Each prefix (stages 1..k) is its own jitted vmapped program on the same N states; the six and
 `mjx.step` are compiled and warmed up, then timed round-robin (`reps` rounds of one call each, so
 a drift of the machine's speed falls on all alike; the median of each); a stage's time is its
 prefix's median minus the previous prefix's (XLA fuses within a program, so a difference is what the
 stage adds to the step, not what it costs alone). The last prefix is the whole step: the entry
-checks that its output equals `mjx.step`'s (`matches_step`), so an MJX version that reorders
-its step fails loudly instead of timing something else. The states are the ceiling's (N robots
+checks that its output equals the env's physics step's (`matches_step`: `mjx.step` under
+MJX's collider), so an MJX version that reorders its step fails loudly instead of timing
+something else. The states are the ceiling's (N robots
 after `settle` control steps of random PD targets on their spawn tiles: the feet on the
 ground), one physics step each, not donated (every call starts from the same states).
 """
@@ -37,42 +29,29 @@ from swaqjax.bench.ceiling import ceiling_program
 from swaqjax.bench.envs import make_env, reset_batch
 from swaqjax.bench.system import physics_info
 from swaqjax.bench.timing import interleaved, log
+from swaqjax.env.mjx_stages import stages, step_function
 
 SETTLE_STEPS = 25  # control steps (0.5 s) of the ceiling's random PD targets before timing
 
 
-def _stages() -> tuple[tuple[str, Callable], ...]:
-    """(name, (model, data) -> data) of each stage of `mjx.step`, in its order (module docstring)."""
-    from mujoco.mjx._src import collision_driver, constraint, forward, sensor, smooth, solver
+def _collision(cfg: C.TrainConfig) -> Callable | None:
+    """The collision stage `cfg.env.physics.hfield_sphere` picks (None: MJX's)."""
+    if cfg.env.physics.hfield_sphere == "nearest":
+        from swaqjax.env import terrain_contact
 
-    def position(m, d):
-        for f in (smooth.kinematics, smooth.com_pos, smooth.camlight, smooth.tendon, smooth.crb,
-                  smooth.tendon_armature, smooth.factor_m):
-            d = f(m, d)
-        return d
-
-    def constraints(m, d):
-        return sensor.sensor_pos(m, smooth.transmission(m, constraint.make_constraint(m, d)))
-
-    def velocity(m, d):
-        d = sensor.sensor_vel(m, forward.fwd_velocity(m, d))
-        return forward.fwd_acceleration(m, forward.fwd_actuation(m, d))
-
-    def integrate(m, d):
-        return forward.euler(m, sensor.sensor_acc(m, d))
-
-    return (("position", position), ("collision", collision_driver.collision), ("constraint", constraints),
-            ("velocity", velocity), ("solver", solver.solve), ("integrate", integrate))
+        return terrain_contact.collision
+    return None
 
 
 def stage_names() -> list[str]:
     """The stage names, in `mjx.step`'s order."""
-    return [name for name, _ in _stages()]
+    return [name for name, _ in stages()]
 
 
-def prefix_program(model, k: int) -> Callable:
-    """data [N] -> data [N] after the first `k` stages of one physics step (k = 6: the whole step)."""
-    fns = [f for _, f in _stages()[:k]]
+def prefix_program(model, k: int, collision: Callable | None = None) -> Callable:
+    """data [N] -> data [N] after the first `k` stages of one physics step (k = 6: the whole step;
+    `collision`: the collision stage, None for MJX's)."""
+    fns = [f for _, f in stages(collision)[:k]]
 
     def one(d):
         for f in fns:
@@ -110,8 +89,6 @@ def bench_stages(cfg: C.TrainConfig, num_envs: int, reps: int = 3, seed: int = 0
     """One physics step of `num_envs` envs cut into its stages (module docstring), as a result
     entry: stages [{name, ms, share}] (share of the whole step's median), step_ms (`mjx.step`
     itself), sum_ms (the last prefix), matches_step, compile_s (every program)."""
-    from swaqjax._mjx import mjx
-
     env = make_env(cfg)
     model, n = env.em.mjx_model, int(num_envs)
     _check_supported(env.em.mj_model, env.impl)
@@ -119,9 +96,10 @@ def bench_stages(cfg: C.TrainConfig, num_envs: int, reps: int = 3, seed: int = 0
     log(f"{what}: settling {settle} control steps")
     data = settled_states(cfg, n, seed, settle)
     contacts = int(jnp.max(jnp.sum(data._impl.contact.dist < 0, axis=-1)))
-    names = stage_names()
-    programs = [jax.jit(prefix_program(model, k)) for k in range(1, len(names) + 1)]
-    programs.append(jax.jit(jax.vmap(lambda d: mjx.step(model, d))))
+    names, collision = stage_names(), _collision(cfg)
+    programs = [jax.jit(prefix_program(model, k, collision)) for k in range(1, len(names) + 1)]
+    step = step_function(cfg.env.physics.hfield_sphere)
+    programs.append(jax.jit(jax.vmap(lambda d: step(model, d))))
     log(f"{what}: compiling {len(programs)} programs (each prefix of the step, and mjx.step), then "
         f"{max(reps, 2)} interleaved rounds")
     labels = [f"up to {name}" for name in names] + ["mjx.step"]

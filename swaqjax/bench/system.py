@@ -58,4 +58,5 @@ def physics_info(cfg: C.TrainConfig, impl: str | None = None) -> dict[str, Any]:
     p = cfg.env.physics
     return {"impl": impl or p.impl, "solver_iterations": p.solver_iterations, "ls_iterations": p.ls_iterations,
             "substeps": p.substeps, "sim_dt": p.sim_dt, "ctrl_dt": p.ctrl_dt, "cone": p.cone,
-            "sphere_feet": p.sphere_feet, "leg_collisions": p.leg_collisions, "max_contacts": p.max_contacts}
+            "sphere_feet": p.sphere_feet, "leg_collisions": p.leg_collisions, "max_contacts": p.max_contacts,
+            "hfield_sphere": p.hfield_sphere}

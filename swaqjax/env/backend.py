@@ -175,16 +175,19 @@ def capacity_bound(m: mujoco.MjModel) -> Capacity:
 MAX_CONTACTS_NUMERIC = "max_contact_points"  # the MJCF numeric MJX-JAX reads (`env.physics.max_contacts`)
 
 
-def capped_slots(m: mujoco.MjModel, max_contacts: int) -> np.ndarray:
+def capped_slots(m: mujoco.MjModel, max_contacts: int, potential: dict[int, int] | None = None) -> np.ndarray:
     """[G, ncon] bool: the contact slots of each condim group that `max_contacts` caps (MJX-JAX
-    keeps the `max_contacts` deepest contacts of each group of contacts that share a condim: a
-    group of exactly that many slots is counted as capped). [0, ncon] without a cap or contacts."""
+    keeps the `max_contacts` deepest contacts of each group of contacts that share a condim):
+    a group of exactly that many slots whose pairs can make more contacts active at once
+    (`potential`: {condim: that many}, `terrain_contact.potential_contacts`; None: every group
+    of that size counts as capped). [0, ncon] without a cap or contacts."""
     from mujoco.mjx._src.collision_driver import make_condim
 
     dims = make_condim(m)
     if max_contacts <= 0:
         return np.zeros((0, dims.size), bool)
-    groups = [dims == c for c in np.unique(dims) if np.sum(dims == c) == max_contacts]
+    groups = [dims == c for c in np.unique(dims)
+              if np.sum(dims == c) == max_contacts and (potential is None or potential.get(int(c), 0) > max_contacts)]
     return np.array(groups, bool).reshape(len(groups), dims.size)
 
 

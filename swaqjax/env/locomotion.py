@@ -31,6 +31,7 @@ from swaqjax.env import backend
 from swaqjax.env import commands as cmd
 from swaqjax.env import observations as ob
 from swaqjax.env import randomize as dr
+from swaqjax.env.mjx_stages import step_function
 from swaqjax.env.model import CONTACT_SLOTS, SLOT_SIZE, EnvModel, build_env_model
 from swaqjax.env.rewards import RewardContext, compute_terms, total_reward
 from swaqjax.robots.spec import RobotSpec
@@ -88,6 +89,7 @@ class LocomotionEnv(Env):
         self.grid = grid if grid is not None else generate(cfg.terrain)
         self.terrain = to_device(self.grid)
         self.em: EnvModel = build_env_model(robot, self.grid, cfg.physics)
+        self._step = step_function(self.em.hfield_sphere)  # mjx.step, or with env/terrain_contact.py's collider
         m = self.em.mj_model
         self._points = jnp.asarray(scan_points(robot.scan_x, robot.scan_y), jnp.float32)
         self._noise = ob.noise_scale(robot.num_joints, cfg.noise)
@@ -274,7 +276,7 @@ class LocomotionEnv(Env):
         q, qd = data.qpos[em.qpos_adr], data.qvel[em.dof_adr]
         tau = dom.kp * (targets - q) - dom.kd * qd - dom.joint_friction * jnp.tanh(qd / JOINT_FRICTION_VEL)
         tau = jnp.clip(tau, -jnp.asarray(em.effort_limit), jnp.asarray(em.effort_limit))
-        return mjx.step(model, data.replace(ctrl=tau)), tau
+        return self._step(model, data.replace(ctrl=tau)), tau
 
     def _foot_forces(self, data: mjx.Data) -> jax.Array:
         """[nf, 3] world-frame contact force on each foot [N], from the feet's contact sensors.

@@ -23,6 +23,7 @@ from mujoco import mjx
 
 from swaqjax.settings import PhysicsConfig
 from swaqjax.env.backend import MAX_CONTACTS_NUMERIC, Capacity, capacity_bound, capped_slots, put_model
+from swaqjax.env.terrain_contact import contact_cap, potential_contacts
 from swaqjax.robots import load_spec
 from swaqjax.robots.collision import add_leg_capsules, set_contact_timeconst, sphere_feet
 from swaqjax.robots.spec import RobotSpec
@@ -45,7 +46,8 @@ class EnvModel:
     impl: str  # "jax" or "warp" (resolved, never "auto")
     capacity: Capacity  # MJX-Warp contact slots / constraint rows per env
     capacity_bound: Capacity  # the most this scene can produce per env (the JAX impl's static sizes)
-    max_contacts: int  # env.physics.max_contacts (0: no cap)
+    max_contacts: int  # the contacts kept per condim group (max_contact_points; 0: no cap)
+    hfield_sphere: str  # env.physics.hfield_sphere: "prisms" (MJX's collider) or "nearest" (env/terrain_contact.py)
     capped_slots: np.ndarray  # [G, ncon] bool: the contact slots of each group the cap cuts (backend.capped_slots)
     qpos_adr: np.ndarray  # [nj] qpos index of each actuated joint
     dof_adr: np.ndarray  # [nj] qvel index of each actuated joint
@@ -103,9 +105,20 @@ def scene_spec(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig) -> t
         # constraint row per contact instead of a pyramid's four; the feet's time constant
         add_leg_capsules(spec, robot, condim=1, timeconst=physics.contact_timeconst)
     add_contact_sensors(spec, feet)
-    if physics.max_contacts:
-        spec.add_numeric(name=MAX_CONTACTS_NUMERIC, data=[physics.max_contacts])
+    if physics.max_contacts or physics.hfield_sphere == "nearest":  # "nearest": its value set once compiled
+        spec.add_numeric(name=MAX_CONTACTS_NUMERIC, data=[physics.max_contacts or -1])
     return spec, robot
+
+
+def _contact_cap(m: mujoco.MjModel, physics: PhysicsConfig) -> int:
+    """The scene's `max_contact_points` (0: none): `physics.max_contacts`, or under
+    `hfield_sphere="nearest"` without one the number of foot spheres on the heightfield (one
+    slot each, `terrain_contact.contact_cap`), written into the compiled model's numeric."""
+    if physics.hfield_sphere != "nearest":
+        return int(physics.max_contacts)
+    cap = int(physics.max_contacts) or contact_cap(m)
+    m.numeric_data[m.numeric_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, MAX_CONTACTS_NUMERIC)]] = cap
+    return cap
 
 
 def _compile(spec: mujoco.MjSpec, physics: PhysicsConfig) -> mujoco.MjModel:
@@ -141,8 +154,12 @@ def build_env_model(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig)
     if physics.impl == "warp" and physics.max_contacts:
         raise ValueError(f"env.physics.max_contacts = {physics.max_contacts} caps MJX-JAX's contacts; MJX-Warp sizes "
                          "them with env.physics.nconmax: set env.physics.max_contacts=0 (or env.physics.impl=jax)")
+    if physics.impl == "warp" and physics.hfield_sphere != "prisms":
+        raise ValueError(f"env.physics.hfield_sphere = {physics.hfield_sphere!r} is an MJX-JAX collider; MJX-Warp "
+                         "runs its own: set env.physics.hfield_sphere=prisms (or env.physics.impl=jax)")
     spec, robot = scene_spec(robot, grid, physics)  # robot: its feet's geoms as the scene names them
     m = _compile(spec, physics)
+    cap = _contact_cap(m, physics)
 
     def jid(name: str) -> int:
         i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -173,8 +190,9 @@ def build_env_model(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig)
         impl=physics.impl,
         capacity=capacity,
         capacity_bound=bound,
-        max_contacts=int(physics.max_contacts),
-        capped_slots=capped_slots(m, physics.max_contacts),
+        max_contacts=cap,
+        hfield_sphere=physics.hfield_sphere,
+        capped_slots=capped_slots(m, cap, potential_contacts(m, physics.hfield_sphere)),
         qpos_adr=np.array([m.jnt_qposadr[j] for j in joints], np.int32),
         dof_adr=np.array([m.jnt_dofadr[j] for j in joints], np.int32),
         base_body=oid(mujoco.mjtObj.mjOBJ_BODY, robot.base_body),

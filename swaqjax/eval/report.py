@@ -185,7 +185,8 @@ def settings(cfg: C.TrainConfig, env: Any, level_list: list[int], episodes_per_t
         "overrides": list(overrides),
         "physics": {"solver_iterations": cfg.env.physics.solver_iterations,
                     "ls_iterations": cfg.env.physics.ls_iterations, "impl": env.impl,
-                    "max_contacts": env.em.max_contacts, "contact_slots": env.em.capacity_bound.nconmax},
+                    "max_contacts": env.em.max_contacts, "contact_slots": env.em.capacity_bound.nconmax,
+                    "hfield_sphere": env.em.hfield_sphere},
     }
 
 
@@ -252,14 +253,17 @@ def json_safe(x: Any) -> Any:
 
 def contacts_lines(report: dict) -> list[str]:
     """The report's contacts line: the most contacts active at once (what env.physics.max_contacts
-    must hold) and, under a cap, the share of episodes that filled it. None for an eval.json
+    must hold) and, under a cap, the share of episodes that filled it (under hfield_sphere =
+    "nearest", one slot a foot sphere, none can fill). None for an eval.json
     written before these fields, or on MJX-Warp (which reports its own overflows)."""
     overall, phys = report["summary"]["overall"], report["settings"].get("physics", {})
     if not overall or "contacts_max" not in overall or phys.get("impl") == "warp":
         return []
     cap, slots = phys.get("max_contacts", 0), phys.get("contact_slots")
-    text = (f"contacts: at most {overall['contacts_max']} active at once in an episode"
-            f"{f' (of {slots} slots)' if slots and not cap else ''}")
+    text = f"contacts: at most {overall['contacts_max']} active at once in an episode"
+    if phys.get("hfield_sphere") == "nearest":  # one slot a foot sphere: nothing to fill
+        return [text + f" (env.physics.hfield_sphere = nearest: one a foot sphere, {slots} slots)"]
+    text += f" (of {slots} slots)" if slots and not cap else ""
     if cap:
         text += (f"; env.physics.max_contacts = {cap} filled in {overall['capped_rate']:.1%} of the tiles' episodes"
                  + (" (the shallowest contacts may have been dropped: raise it)" if overall["capped_rate"] > 0 else ""))
