@@ -34,11 +34,16 @@ def test_the_closest_point_on_a_triangle_is_the_nearest_of_its_points():
         assert best - 1e-4 <= np.linalg.norm(q - p) <= best + 1e-6  # and no point of it is nearer
 
 
-def _scene(shape: str = "sphere") -> mujoco.MjModel:
+def _scene(shape: str = "sphere", leg: bool = False) -> mujoco.MjModel:
+    """One free `shape` (and, with `leg`, a frictionless capsule: condim 1) over a bumpy 8 x 8
+    heightfield with a step and a slope."""
     n = 8
+    leg_body = ('<body pos="0.1 0 0.1"><freejoint/><geom type="capsule" size="0.01 0.02" condim="1" priority="1" '
+                'contype="2" conaffinity="2"/></body>' if leg else "")  # on the ground only
     xml = f"""<mujoco><asset><hfield name="h" nrow="{n}" ncol="{n}" size="0.2 0.2 0.1 0.05"/></asset>
-      <worldbody><geom type="hfield" hfield="h"/>
-      <body pos="0 0 0.1"><freejoint/><geom type="{shape}" size="{RADIUS} 0.02"/></body></worldbody></mujoco>"""
+      <worldbody><geom type="hfield" hfield="h" conaffinity="3"/>
+      <body pos="0 0 0.1"><freejoint/><geom type="{shape}" size="{RADIUS} 0.02"/></body>{leg_body}
+      </worldbody></mujoco>"""
     m = mujoco.MjModel.from_xml_string(xml)
     rng = np.random.default_rng(1)
     heights = np.zeros((n, n))
@@ -90,9 +95,11 @@ def test_one_contact_where_mjx_makes_up_to_four_at_the_depth_of_its_deepest(cont
     assert np.all(normal[below, 0, 2] > 0)  # out of the ground
 
 
-def test_the_cap_is_one_slot_a_sphere_and_a_scene_without_spheres_is_refused():
+def test_the_cap_is_one_slot_a_sphere_and_a_scene_it_cannot_serve_is_refused():
     assert TC.contact_cap(_scene("sphere")) == 1
     assert TC.potential_contacts(_scene("sphere"), "nearest") == {3: 1}
     assert TC.potential_contacts(_scene("sphere"), "prisms") == {3: 4}
     with pytest.raises(ValueError, match="no sphere on the heightfield"):
         TC.contact_cap(_scene("capsule"))
+    with pytest.raises(ValueError, match="condim-1 contacts .* need 4"):  # a cap of 1 would drop the leg's
+        TC.contact_cap(_scene("sphere", leg=True))

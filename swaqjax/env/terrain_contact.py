@@ -129,6 +129,12 @@ def nearest_hfield_sphere(h: HFieldInfo, s: GeomInfo, subgrid_size: Tuple[int, i
     return dists, jnp.broadcast_to(pos, (4, 3)), jnp.broadcast_to(frame, (4, 3, 3))
 
 
+def _names(types) -> str:
+    """'sphere-capsule, ...' for a set of geom type pairs."""
+    return ", ".join(sorted("-".join(mujoco.mjtGeom(int(t)).name[len("mjGEOM_"):].lower() for t in pair)
+                            for pair in types))
+
+
 def _groups_by_condim(m) -> dict[int, list[tuple[tuple, int]]]:
     """{condim: [(geom types, pairs)]} of the model's collision function groups (MJX's grouping)."""
     out: dict[int, list] = {}
@@ -139,21 +145,30 @@ def _groups_by_condim(m) -> dict[int, list[tuple[tuple, int]]]:
 
 def contact_cap(m: mujoco.MjModel) -> int:
     """The `max_contact_points` that keeps one slot per heightfield-sphere pair: their number.
-    ValueError if the model has none, or if a condim group mixes them with other pairs (a cap
-    per condim group would cut those too)."""
-    sphere_groups = []
+    ValueError if the model has none, if a condim group mixes them with other pairs, or if
+    another condim group can make more contacts than that (MJX applies the cap to every condim
+    group: it would drop theirs, e.g. the G1's leg capsules under env.physics.leg_collisions)."""
+    sphere_pairs, others = 0, {}
     for condim, groups in _groups_by_condim(m).items():
-        types = [t for t, _ in groups]
+        types = {t for t, _ in groups}
+        if HFIELD_SPHERE in types and len(types) > 1:
+            raise ValueError(f"env.physics.hfield_sphere=nearest: the condim-{condim} contacts mix the "
+                             f"heightfield-sphere pairs with {_names(types - {HFIELD_SPHERE})}; "
+                             "use env.physics.hfield_sphere=prisms")
         if HFIELD_SPHERE in types:
-            if len(set(types)) > 1:
-                raise ValueError(f"env.physics.hfield_sphere=nearest: the condim-{condim} contacts mix the "
-                                 f"heightfield-sphere pairs with {sorted(set(types) - {HFIELD_SPHERE})}; "
-                                 "use env.physics.hfield_sphere=prisms")
-            sphere_groups.append(sum(n for _, n in groups))
-    if not sphere_groups:
+            sphere_pairs = max(sphere_pairs, sum(n for _, n in groups))
+        else:
+            others[condim] = sum(n * collision_driver._COLLISION_FUNC[t].ncon for t, n in groups)
+    if not sphere_pairs:
         raise ValueError("env.physics.hfield_sphere=nearest: the scene has no sphere on the heightfield "
                          "(env.physics.sphere_feet=true gives the G1 sphere feet); use prisms")
-    return max(sphere_groups)
+    for condim, n in others.items():
+        if n > sphere_pairs:
+            raise ValueError(f"env.physics.hfield_sphere=nearest caps every condim group at one slot per foot "
+                             f"sphere ({sphere_pairs}), and the condim-{condim} contacts (e.g. "
+                             f"env.physics.leg_collisions) need {n}: use env.physics.hfield_sphere=prisms, "
+                             "or turn those contacts off")
+    return sphere_pairs
 
 
 def contacts_per_pair(hfield_sphere: str) -> dict[tuple, int]:
