@@ -48,8 +48,10 @@ def _capacity_notes(r: dict[str, Any]) -> str:
 
 def _stages_notes(r: dict[str, Any]) -> str:
     parts = [f"{s['name']} {s['ms']:.3f} ms ({100 * s['share']:.0f}%)" for s in r["stages"]]
-    check = "" if r["matches_step"] else "; THE STAGES' OUTPUT DIFFERS FROM mjx.step'S"
-    return (f"mjx.step {r['step_ms']:.3f} ms = " + ", ".join(parts) + f" (sum {r['sum_ms']:.3f} ms); "
+    nearest = r.get("physics", {}).get("hfield_sphere") == "nearest"
+    step = "the step (hfield_sphere=nearest)" if nearest else "mjx.step"
+    check = "" if r["matches_step"] else f"; THE STAGES' OUTPUT DIFFERS FROM {step}'S"
+    return (f"{step} {r['step_ms']:.3f} ms = " + ", ".join(parts) + f" (sum {r['sum_ms']:.3f} ms); "
             f"{r['constraint_rows']} rows, {r['active_contacts_max']} of {r['contact_slots']} contacts active{check}")
 
 
