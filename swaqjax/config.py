@@ -260,7 +260,9 @@ def _check_rewards(r: RewardConfig) -> None:
              r.base_height_target)
 
 
-def _check_physics(p: PhysicsConfig) -> None:
+def check_physics(p: PhysicsConfig) -> None:
+    """ValueError naming the first invalid `env.physics` setting (`validate`; `env.model.build_env_model`
+    runs it again once `impl` is resolved, since "auto" may become "warp")."""
     _require(p.sim_dt > 0, "env.physics.sim_dt", "> 0 s", p.sim_dt)
     _require(p.ctrl_dt >= p.sim_dt and math.isclose(p.ctrl_dt / p.sim_dt, p.substeps, rel_tol=1e-6),
              "env.physics.ctrl_dt", "a whole multiple of sim_dt", p.ctrl_dt)
@@ -349,7 +351,7 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     _check_run(cfg)
     _check_terrain(cfg.env.terrain)
     _check_rewards(cfg.env.rewards)
-    _check_physics(cfg.env.physics)
+    check_physics(cfg.env.physics)
     _check_commands_and_randomization(cfg.env)
     _check_ppo(cfg.ppo, cfg.env.num_envs)
     _check_network(cfg.network)

@@ -29,18 +29,9 @@ from swaqjax.bench.ceiling import ceiling_program
 from swaqjax.bench.envs import make_env, reset_batch
 from swaqjax.bench.system import physics_info
 from swaqjax.bench.timing import interleaved, log
-from swaqjax.env.mjx_stages import stages, step_function
+from swaqjax.env.mjx_stages import collision_stage, stages, step_function
 
 SETTLE_STEPS = 25  # control steps (0.5 s) of the ceiling's random PD targets before timing
-
-
-def _collision(cfg: C.TrainConfig) -> Callable | None:
-    """The collision stage `cfg.env.physics.hfield_sphere` picks (None: MJX's)."""
-    if cfg.env.physics.hfield_sphere == "nearest":
-        from swaqjax.env import terrain_contact
-
-        return terrain_contact.collision
-    return None
 
 
 def stage_names() -> list[str]:
@@ -96,7 +87,7 @@ def bench_stages(cfg: C.TrainConfig, num_envs: int, reps: int = 3, seed: int = 0
     log(f"{what}: settling {settle} control steps")
     data = settled_states(cfg, n, seed, settle)
     contacts = int(jnp.max(jnp.sum(data._impl.contact.dist < 0, axis=-1)))
-    names, collision = stage_names(), _collision(cfg)
+    names, collision = stage_names(), collision_stage(cfg.env.physics.hfield_sphere)
     programs = [jax.jit(prefix_program(model, k, collision)) for k in range(1, len(names) + 1)]
     step = step_function(cfg.env.physics.hfield_sphere)
     programs.append(jax.jit(jax.vmap(lambda d: step(model, d))))

@@ -58,15 +58,22 @@ def staged_step(m, d, collision: Stage | None = None):
     return d
 
 
-def step_function(hfield_sphere: str) -> Stage:
-    """The env's physics step for `env.physics.hfield_sphere`: `mjx.step` ("prisms": MJX's own
-    heightfield collider) or `staged_step` with env/terrain_contact.py's ("nearest")."""
-    from swaqjax._mjx import mjx
-
+def collision_stage(hfield_sphere: str) -> Stage | None:
+    """The collision stage for `env.physics.hfield_sphere`: None ("prisms": MJX's own) or
+    env/terrain_contact.py's ("nearest")."""
     if hfield_sphere == "prisms":
-        return mjx.step
+        return None
     if hfield_sphere == "nearest":
         from swaqjax.env import terrain_contact
 
-        return lambda m, d: staged_step(m, d, terrain_contact.collision)
+        return terrain_contact.collision
     raise ValueError(f"env.physics.hfield_sphere = {hfield_sphere!r}: 'prisms' or 'nearest'")
+
+
+def step_function(hfield_sphere: str) -> Stage:
+    """The env's physics step for `env.physics.hfield_sphere`: `mjx.step` under MJX's collider,
+    else `staged_step` with `collision_stage(hfield_sphere)`."""
+    from swaqjax._mjx import mjx
+
+    collision = collision_stage(hfield_sphere)
+    return mjx.step if collision is None else (lambda m, d: staged_step(m, d, collision))

@@ -151,12 +151,9 @@ def build_env_model(robot: RobotSpec, grid: TerrainGrid, physics: PhysicsConfig)
     `physics.impl` must be resolved ("jax" or "warp", see `backend.resolve_impl`)."""
     if physics.impl not in ("jax", "warp"):
         raise ValueError(f"build_env_model: physics.impl = {physics.impl!r}; resolve it first (backend.resolve_impl)")
-    if physics.impl == "warp" and physics.max_contacts:
-        raise ValueError(f"env.physics.max_contacts = {physics.max_contacts} caps MJX-JAX's contacts; MJX-Warp sizes "
-                         "them with env.physics.nconmax: set env.physics.max_contacts=0 (or env.physics.impl=jax)")
-    if physics.impl == "warp" and physics.hfield_sphere != "prisms":
-        raise ValueError(f"env.physics.hfield_sphere = {physics.hfield_sphere!r} is an MJX-JAX collider; MJX-Warp "
-                         "runs its own: set env.physics.hfield_sphere=prisms (or env.physics.impl=jax)")
+    from swaqjax.config import check_physics  # here: swaqjax.config imports swaqjax.env
+
+    check_physics(physics)  # again with the impl resolved: "auto" may have become "warp"
     spec, robot = scene_spec(robot, grid, physics)  # robot: its feet's geoms as the scene names them
     m = _compile(spec, physics)
     cap = _contact_cap(m, physics)

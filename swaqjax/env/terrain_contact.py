@@ -18,7 +18,7 @@ one per pair (`max_contact_points`, `contact_cap`), so the constraint rows and t
 prisms: a policy trained on "nearest" is deployed on MuJoCo's contacts.
 
 `collision(m, d)` is `mujoco.mjx._src.collision_driver.collision` with the heightfield-sphere
-pairs on this collider (the rest, e.g. leg capsules, on MJX's own); `env.mjx_stages.step` runs
+pairs on this collider (the rest, e.g. leg capsules, on MJX's own); `env.mjx_stages.staged_step` runs
 it inside the physics step.
 """
 
@@ -143,12 +143,21 @@ def _groups_by_condim(m) -> dict[int, list[tuple[tuple, int]]]:
     return out
 
 
+def potential_contacts(m, hfield_sphere: str) -> dict[int, int]:
+    """{condim: the most contacts its pairs can make active at once} (before any cap): each pair
+    its collider's slots, a heightfield-sphere pair one under "nearest"."""
+    def most(types):
+        return 1 if hfield_sphere == "nearest" and types == HFIELD_SPHERE else collision_driver._COLLISION_FUNC[types].ncon
+
+    return {condim: sum(n * most(t) for t, n in groups) for condim, groups in _groups_by_condim(m).items()}
+
+
 def contact_cap(m: mujoco.MjModel) -> int:
     """The `max_contact_points` that keeps one slot per heightfield-sphere pair: their number.
     ValueError if the model has none, if a condim group mixes them with other pairs, or if
     another condim group can make more contacts than that (MJX applies the cap to every condim
     group: it would drop theirs, e.g. the G1's leg capsules under env.physics.leg_collisions)."""
-    sphere_pairs, others = 0, {}
+    potential, sphere_condims = potential_contacts(m, "nearest"), []
     for condim, groups in _groups_by_condim(m).items():
         types = {t for t, _ in groups}
         if HFIELD_SPHERE in types and len(types) > 1:
@@ -156,32 +165,18 @@ def contact_cap(m: mujoco.MjModel) -> int:
                              f"heightfield-sphere pairs with {_names(types - {HFIELD_SPHERE})}; "
                              "use env.physics.hfield_sphere=prisms")
         if HFIELD_SPHERE in types:
-            sphere_pairs = max(sphere_pairs, sum(n for _, n in groups))
-        else:
-            others[condim] = sum(n * collision_driver._COLLISION_FUNC[t].ncon for t, n in groups)
-    if not sphere_pairs:
+            sphere_condims.append(condim)
+    if not sphere_condims:
         raise ValueError("env.physics.hfield_sphere=nearest: the scene has no sphere on the heightfield "
                          "(env.physics.sphere_feet=true gives the G1 sphere feet); use prisms")
-    for condim, n in others.items():
-        if n > sphere_pairs:
+    sphere_pairs = max(potential[c] for c in sphere_condims)
+    for condim, n in potential.items():
+        if condim not in sphere_condims and n > sphere_pairs:
             raise ValueError(f"env.physics.hfield_sphere=nearest caps every condim group at one slot per foot "
                              f"sphere ({sphere_pairs}), and the condim-{condim} contacts (e.g. "
                              f"env.physics.leg_collisions) need {n}: use env.physics.hfield_sphere=prisms, "
                              "or turn those contacts off")
     return sphere_pairs
-
-
-def contacts_per_pair(hfield_sphere: str) -> dict[tuple, int]:
-    """{geom types: at most how many active contacts a pair of them makes}, where it differs from
-    the collider's slot count (`capped` bookkeeping, backend.capped_slots)."""
-    return {HFIELD_SPHERE: 1} if hfield_sphere == "nearest" else {}
-
-
-def potential_contacts(m, hfield_sphere: str) -> dict[int, int]:
-    """{condim: the most contacts its pairs can make active at once} (before any cap)."""
-    per_pair = contacts_per_pair(hfield_sphere)
-    return {condim: sum(n * per_pair.get(t, collision_driver._COLLISION_FUNC[t].ncon) for t, n in groups)
-            for condim, groups in _groups_by_condim(m).items()}
 
 
 def collision(m, d):
